@@ -1,0 +1,156 @@
+"""Tracks: articulatory channels sampled at exact frame times, with CSV and JSON I/O."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from coarticulation.timebase import fps_string, frame_times, parse_fps
+from visemes.errors import LipstimError
+from visemes.segments import Segment
+
+
+@dataclass
+class Tracks:
+    """Per-frame values of named articulatory channels.
+
+    Attributes
+    ----------
+    fps : Fraction
+        Frame rate; frame n is at ``n / fps`` seconds.
+    channels : tuple of str
+        Channel names in column order (``jaw_deg`` in degrees, muscles as activations 0..1).
+    values : ndarray, shape (n_frames, n_channels), float64
+    segments : list of Segment
+        The timed phonemes the tracks were made from.
+    method : str
+        The blending method that made them.
+    params : dict
+        Every parameter value the method used (recorded in the sidecar).
+    """
+
+    fps: Fraction
+    channels: tuple[str, ...]
+    values: np.ndarray
+    segments: list[Segment] = field(default_factory=list)
+    method: str = ""
+    params: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.values = np.asarray(self.values, dtype=np.float64)
+        if self.values.ndim != 2 or self.values.shape[1] != len(self.channels):
+            raise ValueError(
+                f"values must be (n_frames, {len(self.channels)}), got {self.values.shape}"
+            )
+        bad = ~np.isfinite(self.values)
+        if bad.any():
+            frame, col = np.argwhere(bad)[0]
+            raise LipstimError(
+                f"track '{self.channels[col]}' has a non-finite value at frame {frame}; "
+                "every value must be a finite number"
+            )
+
+    @property
+    def n_frames(self) -> int:
+        return self.values.shape[0]
+
+    @property
+    def times(self) -> np.ndarray:
+        """``(n_frames,)`` seconds, n / fps."""
+        return frame_times(self.n_frames, self.fps)
+
+    def channel(self, name: str) -> np.ndarray:
+        """One channel's ``(n_frames,)`` values."""
+        try:
+            return self.values[:, self.channels.index(name)]
+        except ValueError:
+            raise LipstimError(
+                f"no channel '{name}'; channels: {', '.join(self.channels)}"
+            ) from None
+
+    def frame(self, n: int) -> dict[str, float]:
+        """Channel name -> value at frame n."""
+        return dict(zip(self.channels, self.values[n].tolist(), strict=True))
+
+    # --- CSV ------------------------------------------------------------------------------
+    def to_csv(self) -> str:
+        """CSV text: ``time`` (seconds) then one column per channel; floats in shortest
+        round-trip form, so reading it back gives the same values bit for bit."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["time", *self.channels])
+        for t, row in zip(self.times.tolist(), self.values.tolist(), strict=True):
+            w.writerow([repr(t), *(repr(v) for v in row)])
+        return buf.getvalue()
+
+    @classmethod
+    def from_csv(cls, path: str | Path, fps: str | Fraction | None = None) -> Tracks:
+        """Read a tracks CSV.  The frame rate is inferred from the time column unless given.
+
+        Raises LipstimError naming the file and line for a malformed file.
+        """
+        path = Path(path)
+        try:
+            rows = list(csv.reader(path.read_text(encoding="utf-8").splitlines()))
+        except OSError as exc:
+            raise LipstimError(f"{path}: cannot read ({exc.strerror})") from None
+        if not rows or rows[0][:1] != ["time"] or len(rows[0]) < 2:
+            raise LipstimError(f"{path}, line 1: header must be 'time,<channel>,...'")
+        header, body = rows[0], rows[1:]
+        if not body:
+            raise LipstimError(f"{path}: no frames after the header")
+        data = np.empty((len(body), len(header)))
+        for i, row in enumerate(body):
+            if len(row) != len(header):
+                raise LipstimError(
+                    f"{path}, line {i + 2}: {len(row)} fields, header has {len(header)}"
+                )
+            for j, cell in enumerate(row):
+                try:
+                    data[i, j] = float(cell)
+                except ValueError:
+                    raise LipstimError(
+                        f"{path}, line {i + 2}, column '{header[j]}': '{cell}' is not a number"
+                    ) from None
+                if not math.isfinite(data[i, j]):
+                    raise LipstimError(
+                        f"{path}, line {i + 2}, column '{header[j]}': value is {cell}; "
+                        "tracks must be finite"
+                    )
+        if fps is None:
+            if len(body) < 2:
+                raise LipstimError(f"{path}: one frame only; give the frame rate explicitly")
+            step = Fraction(data[1, 0] - data[0, 0]).limit_denominator(1001 * 240)
+            fps = 1 / step
+        fps = parse_fps(fps)
+        expected = frame_times(len(body), fps)
+        off = np.abs(data[:, 0] - expected)
+        if off.max() > 1e-6:
+            line = int(off.argmax()) + 2
+            raise LipstimError(
+                f"{path}, line {line}: time {data[line - 2, 0]!r} is not frame "
+                f"{line - 2} at {fps_string(fps)} fps"
+            )
+        return cls(fps=fps, channels=tuple(header[1:]), values=data[:, 1:], method="csv")
+
+    # --- JSON -----------------------------------------------------------------------------
+    def to_json(self) -> str:
+        """JSON text with fps, channels, per-frame values, segments, method and params."""
+        return json.dumps(
+            {
+                "fps": fps_string(self.fps),
+                "channels": list(self.channels),
+                "values": self.values.tolist(),
+                "segments": [s.as_dict() for s in self.segments],
+                "method": self.method,
+                "params": self.params,
+            },
+            indent=1,
+        )
