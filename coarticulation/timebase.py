@@ -22,8 +22,11 @@ def parse_fps(value: str | int | float | Fraction) -> Fraction:
         fps = value
     else:
         text = str(value).strip()
-        ntsc = {"23.976": Fraction(24000, 1001), "29.97": Fraction(30000, 1001),
-                "59.94": Fraction(60000, 1001)}
+        ntsc = {
+            "23.976": Fraction(24000, 1001),
+            "29.97": Fraction(30000, 1001),
+            "59.94": Fraction(60000, 1001),
+        }
         try:
             fps = ntsc[text] if text in ntsc else Fraction(text)
         except (ValueError, ZeroDivisionError):

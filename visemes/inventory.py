@@ -8,7 +8,17 @@ from pathlib import Path
 
 from visemes.datafiles import load_table
 
-KINDS = ("vowel", "diphthong", "stop", "affricate", "fricative", "nasal", "liquid", "glide", "silence")
+KINDS = (
+    "vowel",
+    "diphthong",
+    "stop",
+    "affricate",
+    "fricative",
+    "nasal",
+    "liquid",
+    "glide",
+    "silence",
+)
 VOWEL_KINDS = ("vowel", "diphthong")
 
 

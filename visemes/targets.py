@@ -141,9 +141,7 @@ def load_targets(name_or_path: str | Path = "targets") -> TargetTable:
                     f"{symbol}.{key}", f"unknown channel; valid: {', '.join(channels)}"
                 )
             for n in names:
-                values[n] = table.number(
-                    entry, key, symbol, lo=channels[n].lo, hi=channels[n].hi
-                )
+                values[n] = table.number(entry, key, symbol, lo=channels[n].lo, hi=channels[n].hi)
         targets[symbol] = Target(symbol, MappingProxyType(values), MappingProxyType(dominance))
     meta = table.data.get("meta", {})
     return TargetTable(

@@ -62,9 +62,10 @@ def _ellipsoid(centre, radii, subdivisions: int, inward: bool = False) -> tuple[
     lam = np.linspace(-np.pi, np.pi, n_lon, endpoint=False)
     P, L = np.meshgrid(phi, lam, indexing="ij")
     unit = np.stack([np.cos(P) * np.sin(L), np.sin(P), np.cos(P) * np.cos(L)], -1).reshape(-1, 3)
-    verts = np.vstack([unit, [[0, -1, 0], [0, 1, 0]]])
+    n_ring = len(unit)
+    unit = np.vstack([unit, [[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]])
     faces = _grid_faces(len(phi), n_lon)
-    bottom, top = len(unit), len(unit) + 1
+    bottom, top = n_ring, n_ring + 1
     ring0 = np.arange(n_lon)
     ringn = (len(phi) - 1) * n_lon + np.arange(n_lon)
     caps = [
@@ -74,7 +75,7 @@ def _ellipsoid(centre, radii, subdivisions: int, inward: bool = False) -> tuple[
     faces = np.vstack([faces, *caps])
     if inward:
         faces = faces[:, ::-1]
-    return verts * np.asarray(radii) + np.asarray(centre), unit, faces
+    return unit * np.asarray(radii) + np.asarray(centre), unit, faces
 
 
 def _arch(cfg: dict, y_top: float, y_bottom: float, z_front: float, n: int = 40) -> tuple:
@@ -142,7 +143,8 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     # Lower face narrower (mandible), then landmark displacement fields along the normal.
     taper = 1.0 - head["jaw_taper"] * _smoothstep(eyes["y"] - 20, chin["y"], base[:, 1])
     base[:, 0] *= taper
-    normal = base / np.array([a * a, np.where(base[:, 1] >= 0, b_up, b_dn) ** 2, c * c]).T
+    b_row = np.where(base[:, 1] >= 0, b_up, b_dn)
+    normal = base / np.stack([np.full(len(base), a * a), b_row**2, np.full(len(base), c * c)], -1)
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     front = _smoothstep(0.0, 40.0, base[:, 2])
     ex, ey = eyes["spacing"] / 2, eyes["y"]
@@ -152,19 +154,24 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     bump = (
         0.55 * nose["protrusion"] * _gauss(base, (0, (ey + ny) / 2 - 4), (7.5, 17))
         + 0.6 * nose["protrusion"] * _gauss(base, (0, ny + 3), (9, 8))
-        + 0.25 * nose["protrusion"] * (
-            _gauss(base, (nw / 2 - 3, ny + 1), (6, 6)) + _gauss(base, (-nw / 2 + 3, ny + 1), (6, 6))
-        )
+        + 0.25
+        * nose["protrusion"]
+        * (_gauss(base, (nw / 2 - 3, ny + 1), (6, 6)) + _gauss(base, (-nw / 2 + 3, ny + 1), (6, 6)))
         - 10.0 * (_gauss(base, (ex, ey), (13, 6.5)) + _gauss(base, (-ex, ey), (13, 6.5)))
-        + 4.0 * (_gauss(base, (ex - 2, ey + 17), (17, 5)) + _gauss(base, (-ex + 2, ey + 17), (17, 5)))
-        + 5.0 * (_gauss(base, (ex + 14, ey - 24), (13, 11)) + _gauss(base, (-ex - 14, ey - 24), (13, 11)))
+        + 4.0
+        * (_gauss(base, (ex - 2, ey + 17), (17, 5)) + _gauss(base, (-ex + 2, ey + 17), (17, 5)))
+        + 5.0
+        * (_gauss(base, (ex + 14, ey - 24), (13, 11)) + _gauss(base, (-ex - 14, ey - 24), (13, 11)))
         + mouth["lip_fullness"] * _gauss(base, (0, lip_up), (hw * 0.62, 4.5))
         + mouth["lip_fullness"] * _gauss(base, (0, lip_dn), (hw * 0.55, 5.0))
         + 8.0 * _gauss(base, (0, y_m - 6), (hw * 0.9, 22))
         + chin["forward"] * _gauss(base, (0, chin["y"] + 6), (17, 13))
         - 1.5 * _gauss(base, (0, y_m), (hw * 0.8, 1.6))
     ) * front
-    ears = 12.0 * (_gauss(base, (a * 0.98, ey - 14, 2), (6, 24, 11)) + _gauss(base, (-a * 0.98, ey - 14, 2), (6, 24, 11)))
+    ears = 12.0 * (
+        _gauss(base, (a * 0.98, ey - 14, 2), (6, 24, 11))
+        + _gauss(base, (-a * 0.98, ey - 14, 2), (6, 24, 11))
+    )
     skin = base + normal * (bump + ears)[:, None]
 
     # --- the mouth slit: duplicate the stomion row's vertices inside the mouth ----------------
@@ -203,11 +210,12 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     height = np.where(is_lower_lip, mouth["lower_lip_height"], height)
     r = (sx / (hw + 2.0)) ** 2 + (dy / height) ** 2
     lipness = (1.0 - _smoothstep(0.75, 1.05, r)) * (skin[:, 2] > 0)
-    brow = sum(
-        _gauss(skin, (s * (ex + 2), ey + 18), (14, 2.8)) * (skin[:, 2] > 0) for s in (1, -1)
-    )
+    brow = sum(_gauss(skin, (s * (ex + 2), ey + 18), (14, 2.8)) * (skin[:, 2] > 0) for s in (1, -1))
     skin_col = colours["skin"] * (1 - lipness[:, None]) + colours["lips"] * lipness[:, None]
-    skin_col = skin_col * (1 - np.clip(brow, 0, 1)[:, None]) + colours["brows"] * np.clip(brow, 0, 1)[:, None]
+    skin_col = (
+        skin_col * (1 - np.clip(brow, 0, 1)[:, None])
+        + colours["brows"] * np.clip(brow, 0, 1)[:, None]
+    )
 
     # --- jaw weights: 0 above the lips, 1 from blend_mm below, fading toward the neck ----------
     corner_factor = _smoothstep(0.0, 10.0, hw - np.abs(sx))
@@ -225,9 +233,19 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
         centre = np.array([sgn * ex, ey, skin[near, 2] + eyes["protrusion"] - eyes["radius"]])
         eye_centres[side] = centre
         v, unit, f = _ellipsoid(centre, [eyes["radius"]] * 3, 3)
-        ang = np.arcsin(np.clip(np.hypot(unit[:, 0], unit[:, 1]), 0, 1)) * (unit[:, 2] > 0) + np.pi * (unit[:, 2] <= 0)
-        iris = 1 - _smoothstep(0.9, 1.1, eyes["radius"] * np.sin(ang) / eyes["iris_radius"] * (ang < 1.2) + 2 * (ang >= 1.2))
-        pupil = 1 - _smoothstep(0.8, 1.2, eyes["radius"] * np.sin(ang) / eyes["pupil_radius"] * (ang < 1.2) + 2 * (ang >= 1.2))
+        ang = np.arcsin(np.clip(np.hypot(unit[:, 0], unit[:, 1]), 0, 1)) * (
+            unit[:, 2] > 0
+        ) + np.pi * (unit[:, 2] <= 0)
+        iris = 1 - _smoothstep(
+            0.9,
+            1.1,
+            eyes["radius"] * np.sin(ang) / eyes["iris_radius"] * (ang < 1.2) + 2 * (ang >= 1.2),
+        )
+        pupil = 1 - _smoothstep(
+            0.8,
+            1.2,
+            eyes["radius"] * np.sin(ang) / eyes["pupil_radius"] * (ang < 1.2) + 2 * (ang >= 1.2),
+        )
         col = colours["sclera"] * (1 - iris[:, None]) + colours["iris"] * iris[:, None]
         col = col * (1 - pupil[:, None]) + colours["pupil"] * pupil[:, None]
         eye_faces.append(f + sum(len(p) for p in eye_parts))
@@ -238,7 +256,9 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     z_lip = float(skin[centre_col, 2])
     z_teeth = z_lip - mouth["lip_fullness"] - teeth["setback"]
     cav_v, _, cav_f = _ellipsoid((0, y_m - 4, z_teeth - 16), (hw * 0.62, 22, 26), 3, inward=True)
-    up_v, up_f = _arch(teeth, y_m + teeth["height"] - teeth["upper_show"], y_m - teeth["upper_show"], z_teeth)
+    up_v, up_f = _arch(
+        teeth, y_m + teeth["height"] - teeth["upper_show"], y_m - teeth["upper_show"], z_teeth
+    )
     lo_top = y_m - teeth["upper_show"] + 2.0
     lo_v, lo_f = _arch(teeth, lo_top, lo_top - teeth["height"], z_teeth - teeth["thickness"] - 0.5)
     to_v, _, to_f = _ellipsoid((0, y_m - 14, z_teeth - 24), (hw * 0.42, 7, 22), 2)
@@ -250,15 +270,36 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
 
     parts = {
         "skin": part("skin", skin, faces, skin_col, "skin"),
-        "eyes": part("eyes", np.vstack(eye_parts), np.vstack(eye_faces), np.vstack(eye_col), "eyes"),
+        "eyes": part(
+            "eyes", np.vstack(eye_parts), np.vstack(eye_faces), np.vstack(eye_col), "eyes"
+        ),
         "mouth": part("mouth", cav_v, cav_f, colours["mouth"], "mouth"),
         "teeth_upper": part("teeth_upper", up_v, up_f, colours["teeth"], "teeth"),
         "teeth_lower": part("teeth_lower", lo_v, lo_f, colours["teeth"], "teeth"),
         "tongue": part("tongue", to_v, to_f, colours["tongue"], "tongue"),
     }
-    upper_outer = int(np.argmin(np.abs(skin[:n_rows * n_cols, 0]) + np.abs(skin[:n_rows * n_cols, 1] - (y_m + mouth["upper_lip_height"])) * 2 - 0.01 * skin[:n_rows * n_cols, 2]))
-    lower_outer = int(np.argmin(np.abs(skin[:n_rows * n_cols, 0]) + np.abs(skin[:n_rows * n_cols, 1] - (y_m - mouth["lower_lip_height"])) * 2 - 0.01 * skin[:n_rows * n_cols, 2]))
-    chin_i = int(np.argmax(skin[:, 2] - 1e3 * (np.abs(skin[:, 0]) > 3) - 1e3 * (skin[:, 1] > chin["y"] + 15) - 1e3 * (skin[:, 1] < chin["y"] - 15)))
+    upper_outer = int(
+        np.argmin(
+            np.abs(skin[: n_rows * n_cols, 0])
+            + np.abs(skin[: n_rows * n_cols, 1] - (y_m + mouth["upper_lip_height"])) * 2
+            - 0.01 * skin[: n_rows * n_cols, 2]
+        )
+    )
+    lower_outer = int(
+        np.argmin(
+            np.abs(skin[: n_rows * n_cols, 0])
+            + np.abs(skin[: n_rows * n_cols, 1] - (y_m - mouth["lower_lip_height"])) * 2
+            - 0.01 * skin[: n_rows * n_cols, 2]
+        )
+    )
+    chin_i = int(
+        np.argmax(
+            skin[:, 2]
+            - 1e3 * (np.abs(skin[:, 0]) > 3)
+            - 1e3 * (skin[:, 1] > chin["y"] + 15)
+            - 1e3 * (skin[:, 1] < chin["y"] - 15)
+        )
+    )
     nose_i = int(np.argmax(skin[:, 2] - 1e3 * (np.abs(skin[:, 0]) > 3)))
     corner_pts = {"l": skin[corner_l], "r": skin[corner_r]}
     landmarks = {

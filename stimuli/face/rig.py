@@ -74,9 +74,7 @@ def build_rig(
     pivot, axis, weights = info["jaw_pivot"], info["jaw_axis"], info["jaw_weights"]
     skin_model = MuscleModel(parts["skin"].vertices, muscles, jaw=Jaw(pivot, axis, weights["skin"]))
     jaws = {
-        name: Jaw(pivot, axis, w)
-        for name, w in weights.items()
-        if name != "skin" and np.any(w > 0)
+        name: Jaw(pivot, axis, w) for name, w in weights.items() if name != "skin" and np.any(w > 0)
     }
     record["jaw"] = {"pivot": np.round(pivot, 4).tolist(), "axis": axis.tolist()}
     return skin_model, jaws, record

@@ -1,0 +1,1 @@
+"""stimuli.batch: running many stimuli (``local``: one after another on this machine)."""

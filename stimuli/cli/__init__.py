@@ -1,0 +1,1 @@
+"""stimuli.cli: the ``lipstim`` command (``main``) and ``lipstim doctor`` (``doctor``)."""
