@@ -34,8 +34,8 @@ def parse_fps(value: str | int | float | Fraction) -> Fraction:
                 f"frame rate '{value}' is not a number or fraction; use e.g. "
                 f"{', '.join(COMMON_RATES)}"
             ) from None
-    if not 1 <= fps <= 240:
-        raise LipstimError(f"frame rate {fps} is outside 1..240 frames per second")
+    if not 1 <= fps <= 1000:
+        raise LipstimError(f"frame rate {fps} is outside 1..1000 frames per second")
     return fps
 
 

@@ -127,7 +127,7 @@ class Tracks:
         if fps is None:
             if len(body) < 2:
                 raise LipstimError(f"{path}: one frame only; give the frame rate explicitly")
-            step = Fraction(data[1, 0] - data[0, 0]).limit_denominator(1001 * 240)
+            step = Fraction(data[1, 0] - data[0, 0]).limit_denominator(1001 * 1000)
             fps = 1 / step
         fps = parse_fps(fps)
         expected = frame_times(len(body), fps)

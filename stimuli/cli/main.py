@@ -72,10 +72,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"lipstim {_version()}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or notes")
+    # --quiet is accepted after the command too (lipstim demo --quiet).
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="no progress bars or notes",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser(
         "say",
+        parents=[common],
         help="render one utterance to video",
         description="Render one utterance: video plus sidecar JSON, tracks CSV and TextGrid.",
         epilog="example:\n  lipstim say a/b/a -o out/aba.mp4\n  lipstim say 'AA1 M AA1' --fps 30000/1001 -o out/ama.mp4",
@@ -87,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "demo",
+        parents=[common],
         help="render the default a/b/a demo set",
         description="Render the demo set /aba/ /ada/ /aga/ with the built-in face.",
         epilog="example:\n  lipstim demo -o demo-out",
@@ -103,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "phonemes",
+        parents=[common],
         help="print timed phonemes",
         description="Print the timed phoneme segments of an input.",
         epilog="example:\n  lipstim phonemes a/b/a --json",
@@ -114,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "tracks",
+        parents=[common],
         help="write articulatory tracks (CSV)",
         description="Compute the muscle and jaw tracks of an input and write them as CSV.",
         epilog="example:\n  lipstim tracks a/b/a -o aba.tracks.csv --fps 30000/1001",
@@ -129,9 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser(
         "doctor",
+        parents=[common],
         help="check the installation",
         description="Report the OpenGL backends and renderer, ffmpeg and its encoder, espeak-ng "
         "and the key package versions, and say how to fix what is missing.",
+        epilog="example:\n  lipstim doctor\n  LIPSTIM_GL=osmesa lipstim doctor",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     return parser
 

@@ -159,6 +159,7 @@ def render_stimulus(
             "backend": renderer.backend,
             "gl_renderer": renderer.gl_renderer,
             "gl_version": renderer.gl_version,
+            "antialias": renderer.antialias,
             "msaa_samples": renderer.msaa_samples,
             "view": s.view,
             "width": s.size[0],

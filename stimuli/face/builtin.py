@@ -199,12 +199,14 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
             np.stack([np.full(n_cols, top), ringn, (ringn - ringn[0] + 1) % n_cols + ringn[0]], -1),
         ]
     )
+    # Surface coordinates before displacement: the slit row lies exactly at y = y_m there.
+    base_all = np.vstack([base, base[slit], poles])
     is_lower_lip = np.zeros(len(skin), dtype=bool)
     is_lower_lip[list(dup.values())] = True
     centre_col = slit[np.argmin(np.abs(skin[slit, 0]))]
 
     # --- colours ------------------------------------------------------------------------------
-    sx, sy = skin[:, 0], skin[:, 1]
+    sx, sy = base_all[:, 0], base_all[:, 1]
     dy = sy - y_m
     height = np.where(dy >= 0, mouth["upper_lip_height"], mouth["lower_lip_height"])
     height = np.where(is_lower_lip, mouth["lower_lip_height"], height)
@@ -219,12 +221,15 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
 
     # --- jaw weights: 0 above the lips, 1 from blend_mm below, fading toward the neck ----------
     corner_factor = _smoothstep(0.0, 10.0, hw - np.abs(sx))
-    y_eff = sy - np.where(is_lower_lip, jaw["blend_mm"] * corner_factor, 0.0)
+    # Below the lips (and on the lower lip's edge) the jaw's weight is 1 straight away inside
+    # the mouth's width; beside the corners it rises gradually, so the cheeks stretch.
+    below = is_lower_lip | (sy < y_m)
+    y_eff = sy - np.where(below, jaw["blend_mm"] * corner_factor, 0.0)
 
     def jaw_weight(p: np.ndarray, y_eff: np.ndarray) -> np.ndarray:
         return _smoothstep(y_m, y_m - jaw["blend_mm"], y_eff) * _smoothstep(-25.0, 25.0, p[:, 2])
 
-    skin_w = jaw_weight(skin, y_eff)
+    skin_w = jaw_weight(base_all, y_eff)
 
     # --- eyes ---------------------------------------------------------------------------------
     eye_parts, eye_col, eye_faces, eye_centres = [], [], [], {}
@@ -254,14 +259,15 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
 
     # --- inner mouth, teeth, tongue -----------------------------------------------------------
     z_lip = float(skin[centre_col, 2])
+    y_s = float(skin[centre_col, 1])  # the stomion as displaced
     z_teeth = z_lip - mouth["lip_fullness"] - teeth["setback"]
-    cav_v, _, cav_f = _ellipsoid((0, y_m - 4, z_teeth - 16), (hw * 0.62, 22, 26), 3, inward=True)
+    cav_v, _, cav_f = _ellipsoid((0, y_s - 4, z_teeth - 16), (hw * 0.62, 22, 26), 3, inward=True)
     up_v, up_f = _arch(
-        teeth, y_m + teeth["height"] - teeth["upper_show"], y_m - teeth["upper_show"], z_teeth
+        teeth, y_s + teeth["height"] - teeth["upper_show"], y_s - teeth["upper_show"], z_teeth
     )
-    lo_top = y_m - teeth["upper_show"] + 2.0
+    lo_top = y_s - teeth["upper_show"] + 2.0
     lo_v, lo_f = _arch(teeth, lo_top, lo_top - teeth["height"], z_teeth - teeth["thickness"] - 0.5)
-    to_v, _, to_f = _ellipsoid((0, y_m - 14, z_teeth - 24), (hw * 0.42, 7, 22), 2)
+    to_v, _, to_f = _ellipsoid((0, y_s - 15, z_teeth - 30), (hw * 0.42, 6, 18), 2)
 
     def part(name, verts, f, col, material):
         verts = np.asarray(verts, dtype=np.float64)
@@ -315,12 +321,12 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
         "lower_lip_contour_index": np.array([dup[int(v)] for v in slit]),
         "mouth_corner_l": corner_pts["l"],
         "mouth_corner_r": corner_pts["r"],
-        "mouth_center": np.array([0.0, y_m, z_lip - 6.0]),
+        "mouth_center": np.array([0.0, skin[centre_col, 1], z_lip - 6.0]),
         "eye_centre_l": eye_centres["l"],
         "eye_centre_r": eye_centres["r"],
         "condyle_l": np.array([a * 0.8, jaw["condyle_y"], jaw["condyle_z"]]),
         "condyle_r": np.array([-a * 0.8, jaw["condyle_y"], jaw["condyle_z"]]),
-        "upper_incisor_edge": np.array([0.0, y_m - teeth["upper_show"], z_teeth]),
+        "upper_incisor_edge": np.array([0.0, y_s - teeth["upper_show"], z_teeth]),
         "lower_incisor_edge": np.array([0.0, lo_top, z_teeth - teeth["thickness"] - 0.5]),
         "nose_tip": skin[nose_i],
         "chin": skin[chin_i],
@@ -333,7 +339,7 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     weights = {
         "skin": skin_w,
         "eyes": np.zeros(len(parts["eyes"].vertices)),
-        "mouth": jaw_weight(cav_v, cav_v[:, 1]),
+        "mouth": jaw_weight(cav_v, cav_v[:, 1] - (y_s - y_m)),
         "teeth_upper": np.zeros(len(up_v)),
         "teeth_lower": np.ones(len(lo_v)),
         "tongue": np.ones(len(to_v)),

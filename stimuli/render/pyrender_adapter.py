@@ -10,8 +10,12 @@ It owns every workaround this stack needs (each is tested in ``tests/test_render
 * pyrender does not re-upload vertices changed after the first draw: :meth:`FaceRenderer.render`
   writes new positions and normals straight into the existing vertex buffer with
   ``glBufferSubData`` (no mesh is rebuilt per frame).
-* MSAA is hard-coded at 4 samples by pyrender on EGL; OSMesa ignores it (no anti-aliasing).
-  The sidecar records which applies.
+* MSAA is hard-coded at 4 samples by pyrender; OSMesa ignores it.  Worse, on Mesa's llvmpipe
+  4x MSAA is not deterministic: the same draw in two processes differed in single edge pixels.
+  The adapter routes pyrender's sample count through :func:`_msaa_control`, and the default
+  anti-aliasing is supersampling (``"ssaa2"``: draw at twice the size without MSAA, average
+  2x2 blocks in linear light), which is deterministic on every backend.  ``"msaa4"`` and
+  ``"none"`` are available; the sidecar records which was used.
 
 Output encoding: pyrender's default shader writes ``pow(linear, 1/2.2)`` to an 8-bit
 framebuffer.  :attr:`FaceRenderer.encoding` says so (``"gamma-2.2"``), and the encode stage
@@ -33,6 +37,23 @@ from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 
 OUTPUT_ENCODING = "gamma-2.2"
+ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
+
+
+def _msaa_control(renderer_module):
+    """Make pyrender's hard-coded MSAA sample count settable; returns the control function,
+    whose ``samples`` attribute is used for every multisample buffer created after."""
+    current = renderer_module.glRenderbufferStorageMultisample
+    if getattr(current, "lipstim_control", False):
+        return current
+
+    def storage(target, samples, internal_format, width, height):
+        return current(target, storage.samples, internal_format, width, height)
+
+    storage.samples = 4
+    storage.lipstim_control = True
+    renderer_module.glRenderbufferStorageMultisample = storage
+    return storage
 
 
 class _NoViewer:
@@ -117,22 +138,38 @@ class FaceRenderer:
     size : (width, height)
         Even pixel dimensions, 16..4096.
     backend : ``"egl"``, ``"osmesa"`` or None (auto / ``$LIPSTIM_GL``).
+    antialias : ``"ssaa2"`` (default, deterministic), ``"msaa4"`` or ``"none"``.
     """
 
-    def __init__(self, parts: dict[str, Part], view: str = "front", size=(640, 480), backend=None):
+    def __init__(
+        self,
+        parts: dict[str, Part],
+        view: str = "front",
+        size=(640, 480),
+        backend=None,
+        antialias: str = "ssaa2",
+    ):
         width, height = (int(s) for s in size)
         if width % 2 or height % 2 or not (16 <= width <= 4096 and 16 <= height <= 4096):
             raise LipstimError(
                 f"size {width}x{height}: width and height must be even, 16..4096 (e.g. 640x480)"
             )
+        if antialias not in ANTIALIASING:
+            raise LipstimError(
+                f"unknown anti-aliasing '{antialias}'; valid: {', '.join(ANTIALIASING)}"
+            )
         pyrender, self.backend = import_pyrender(backend)
+        import pyrender.renderer
         from OpenGL import GL
 
         self._gl = GL
         self.size = (width, height)
         self.view, scene_cfg = load_view(view)
         self.encoding = OUTPUT_ENCODING
-        self.msaa_samples = 4 if self.backend == "egl" else 0
+        self.antialias = antialias
+        self._scale, samples = ANTIALIASING[antialias]
+        self.msaa_samples = samples if self.backend == "egl" else 0  # OSMesa has no MSAA
+        self._to_linear = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
 
         class _Mesh(pyrender.Mesh):
             # pyrender's Mesh.bounds uses np.infty, removed in NumPy 2.
@@ -179,13 +216,14 @@ class FaceRenderer:
                 pose=_light_pose(light["direction_from"]),
             )
         try:
-            self._renderer = pyrender.OffscreenRenderer(width, height)
+            self._renderer = pyrender.OffscreenRenderer(width * self._scale, height * self._scale)
         except Exception as exc:  # pyrender raises bare exceptions for context failures
             raise LipstimError(
                 f"could not create an OpenGL context via {self.backend}: {exc}"
             ) from None
         self._flags = pyrender.RenderFlags.NONE
-        self.render()  # the first draw uploads every buffer
+        _msaa_control(pyrender.renderer).samples = self.msaa_samples
+        self.render()  # the first draw uploads every buffer and creates the framebuffers
         self.gl_renderer = GL.glGetString(GL.GL_RENDERER).decode()
         self.gl_version = GL.glGetString(GL.GL_VERSION).decode()
 
@@ -223,7 +261,16 @@ class FaceRenderer:
             for name, pos in positions.items():
                 self._upload(name, np.asarray(pos))
         colour, _ = self._renderer.render(self.scene, flags=self._flags)
-        return colour
+        if self._scale == 1:
+            return colour
+        return self._downsample(colour)
+
+    def _downsample(self, image: np.ndarray) -> np.ndarray:
+        """Average k x k blocks in linear light, re-encode as gamma 2.2 uint8."""
+        k = self._scale
+        w, h = self.size
+        lin = self._to_linear[image].reshape(h, k, w, k, 3).mean(axis=(1, 3))
+        return np.round(255.0 * lin ** (1 / 2.2)).astype(np.uint8)
 
     def close(self) -> None:
         """Release the OpenGL context."""
