@@ -159,7 +159,6 @@ class FaceRenderer:
                 f"unknown anti-aliasing '{antialias}'; valid: {', '.join(ANTIALIASING)}"
             )
         pyrender, self.backend = import_pyrender(backend)
-        import pyrender.renderer
         from OpenGL import GL
 
         self._gl = GL
@@ -222,7 +221,7 @@ class FaceRenderer:
                 f"could not create an OpenGL context via {self.backend}: {exc}"
             ) from None
         self._flags = pyrender.RenderFlags.NONE
-        _msaa_control(pyrender.renderer).samples = self.msaa_samples
+        _msaa_control(sys.modules["pyrender.renderer"]).samples = self.msaa_samples
         self.render()  # the first draw uploads every buffer and creates the framebuffers
         self.gl_renderer = GL.glGetString(GL.GL_RENDERER).decode()
         self.gl_version = GL.glGetString(GL.GL_VERSION).decode()
