@@ -194,9 +194,9 @@ class LinearMuscle:
             return waters1987.max_displacement(self._rf, self._spring)
         return parke_waters1996.max_displacement(self._rf, math.radians(self._zone))
 
-    def reach_mask(self, points: np.ndarray, margin: float) -> np.ndarray:
+    def reach_mask(self, points: np.ndarray, margin: float | np.ndarray) -> np.ndarray:
         """(N,) bool: nodes of ``points`` (N, 3) mm within Rf + ``margin`` mm of V1, i.e. every
-        node that could move if it were first displaced by at most ``margin``."""
+        node that could move if it were first displaced by at most ``margin`` (scalar or (N,))."""
         d = points - self._attachment
         lim = self._rf + margin
         return np.einsum("ij,ij->i", d, d) <= lim * lim

@@ -7,9 +7,10 @@ Per frame (design.md section 3.3):
    activation, so each muscle's field at activation 1 is computed once, at construction, and
    stored as one sparse matrix; a frame is ``rest + F @ a`` (order-independent).
    ``mode="sequential"``: each muscle acts on the running positions, in rig order (the book's
-   behaviour); nothing can be precomputed but, for each muscle, the set of nodes that could
-   possibly enter its zone (its reach plus the largest distance the muscles before it can move a
-   node), so the result is exactly that of evaluating every node.
+   behaviour). A node that no earlier muscle has moved is still at rest, so it takes the
+   precomputed rest field; the field is re-evaluated only at nodes already moved that could have
+   entered the muscle's zone (within its reach plus the largest distance the earlier muscles can
+   have moved that node). The result is that of evaluating every node, at a fraction of the cost.
 2. degrees of mobility: the total muscle displacement of each node is smoothly clamped to the
    node's bound (see :mod:`stimuli.muscles.mobility`).
 3. the jaw rotation (weighted by angle; see :mod:`stimuli.muscles.hinge`). ``rigid`` parts (lower
@@ -74,6 +75,7 @@ class MuscleModel:
         "_matrix",
         "_seq_nodes",
         "_seq_cands",
+        "_seq_rest",
         "_seq_bound",
         "_rigid",
     )
@@ -179,16 +181,21 @@ class MuscleModel:
             arr.setflags(write=False)
 
         # -- sequential: per muscle, every node that could reach its zone --------------------
-        self._seq_nodes = self._seq_cands = self._seq_bound = None
+        self._seq_nodes = self._seq_cands = self._seq_rest = self._seq_bound = None
         if self._mode == "sequential":
-            margin = 0.0
+            # moved[i] bounds how far node i can have moved before muscle j acts: the sum of
+            # the largest moves of the earlier muscles whose candidate sets hold node i.
+            # A node outside every earlier candidate set is still at rest, so this is exact.
+            moved = np.zeros(n)
             cands = []
             for m in self._muscles:
-                cands.append(np.flatnonzero(m.reach_mask(r, margin) & movable))
-                margin += m.max_displacement(method)
+                c = np.flatnonzero(m.reach_mask(r, moved) & movable)
+                moved[c] += m.max_displacement(method)
+                cands.append(c)
             nodes = np.unique(np.concatenate(cands)) if cands else np.zeros(0, int)
             self._seq_nodes = nodes
             self._seq_cands = tuple(np.searchsorted(nodes, c) for c in cands)
+            self._seq_rest = tuple((np.searchsorted(nodes, i), v) for i, v in fields)
             self._seq_bound = self._bound[nodes]
 
     # -- introspection --------------------------------------------------------------------
@@ -281,14 +288,25 @@ class MuscleModel:
         if self._mode == "summed":
             disp = (self._matrix @ a).reshape(-1, 3)
             return self._union, smooth_clamp(disp, self._bound[self._union])
+        # A node no earlier muscle has moved is still exactly at rest, so its field is the
+        # precomputed rest field; only candidates that have already moved are re-evaluated.
         nodes = self._seq_nodes
         start = self._rest[nodes]
         pos = start.copy()
-        for m, cand, aj in zip(self._muscles, self._seq_cands, a, strict=True):
-            if aj == 0.0 or cand.size == 0:
+        moved = np.zeros(nodes.size, dtype=bool)
+        for m, cand, (sup, f_rest), aj in zip(
+            self._muscles, self._seq_cands, self._seq_rest, a, strict=True
+        ):
+            if aj == 0.0:
                 continue
-            idx, vec = m.sparse_field(pos[cand], self._method)
-            pos[cand[idx]] += aj * vec
+            again = cand[moved[cand]]
+            fresh = ~moved[sup]
+            if again.size:
+                idx, vec = m.sparse_field(pos[again], self._method)
+                pos[again[idx]] += aj * vec
+                moved[again[idx]] = True
+            pos[sup[fresh]] += aj * f_rest[fresh]
+            moved[sup] = True
         return nodes, smooth_clamp(pos - start, self._seq_bound)
 
     def deform(self, activations: Mapping[str, float], jaw_deg: float = 0.0) -> np.ndarray:

@@ -203,8 +203,8 @@ class SphincterMuscle:
         del method
         return float(np.hypot(self._tension * max(self._lx, self._ly), self._protrusion))
 
-    def reach_mask(self, points: np.ndarray, margin: float) -> np.ndarray:
-        """(N,) bool: nodes that could move if first displaced by at most ``margin`` mm
+    def reach_mask(self, points: np.ndarray, margin: float | np.ndarray) -> np.ndarray:
+        """(N,) bool: nodes that could move if first displaced by at most ``margin`` mm (scalar or (N,))
         (a box around the ellipse in local x, y, and the slab |z| < depth + margin if bounded)."""
         loc = self._local(points)
         mask = (np.abs(loc[:, 0]) <= self._lx + margin) & (np.abs(loc[:, 1]) <= self._ly + margin)
