@@ -8,7 +8,9 @@ Units: millimetres and degrees; right-handed, +y up, the face looks toward +z. O
 scipy and the standard library are used. See docs/muscle-model.md.
 """
 
+from .contact import LipContact, falloff_spread
 from .errors import MuscleError
+from .eyes import Eyeball, Eyelid, Pupil
 from .interpolants import RAMPS
 from .jaw import Jaw
 from .linear import METHODS, LinearMuscle
@@ -19,9 +21,14 @@ __all__ = [
     "METHODS",
     "MODES",
     "RAMPS",
+    "Eyeball",
+    "Eyelid",
     "Jaw",
+    "LipContact",
     "LinearMuscle",
     "MuscleError",
     "MuscleModel",
+    "Pupil",
     "SphincterMuscle",
+    "falloff_spread",
 ]
