@@ -66,10 +66,15 @@ class WeightedHinge:
             raise MuscleError(
                 f"{own}: weights = {weights!r}; allowed: a 1-D array of numbers in [0, 1]"
             ) from None
-        if w.ndim != 1 or not np.all(np.isfinite(w)) or np.any((w < 0.0) | (w > 1.0)):
-            bad = w if w.ndim != 1 else w[~(np.isfinite(w) & (w >= 0.0) & (w <= 1.0))]
+        if w.ndim != 1:
             raise MuscleError(
-                f"{own}: weights has shape {w.shape} / bad values {bad[:5]!r}; "
+                f"{own}: weights has shape {w.shape}; allowed: a 1-D array of finite numbers "
+                "in [0, 1], one per node"
+            )
+        bad = w[~(np.isfinite(w) & (w >= 0.0) & (w <= 1.0))]
+        if bad.size:
+            raise MuscleError(
+                f"{own}: weights has {bad.size} bad entries, e.g. {bad[:5].tolist()}; "
                 "allowed: a 1-D array of finite numbers in [0, 1]"
             )
         self._weights = w
