@@ -32,9 +32,8 @@ __all__ = ["LipContact", "falloff_spread"]
 
 def _check_pairs(upper: object, lower: object) -> tuple[np.ndarray, np.ndarray]:
     own = "LipContact"
-    big = np.iinfo(np.int64).max
-    u = check_indices(own, "upper", upper, big)
-    lo = check_indices(own, "lower", lower, big)
+    u = check_indices(own, "upper", upper)
+    lo = check_indices(own, "lower", lower)
     if u.size == 0 or u.size != lo.size:
         raise MuscleError(
             f"{own}: upper has {u.size} nodes and lower {lo.size}; allowed: the same number "

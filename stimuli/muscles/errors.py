@@ -108,9 +108,11 @@ def check_points(owner: str, name: str, value: object, *, n: int | None = None) 
     return p
 
 
-def check_indices(owner: str, name: str, value: object, n: int) -> np.ndarray:
-    """Return ``value`` as a 1-D int64 array of node indices in [0, n), or raise MuscleError."""
-    allowed = f"a 1-D array of integer node indices in [0, {n - 1}]"
+def check_indices(owner: str, name: str, value: object, n: int | None = None) -> np.ndarray:
+    """Return ``value`` as a 1-D int64 array of node indices in [0, n) (``n=None``: any index
+    >= 0, for objects built before the mesh size is known), or raise MuscleError."""
+    span = ">= 0" if n is None else f"in [0, {n - 1}]"
+    allowed = f"a 1-D array of integer node indices {span}"
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError):
@@ -118,7 +120,7 @@ def check_indices(owner: str, name: str, value: object, n: int) -> np.ndarray:
     if raw.ndim != 1 or (raw.size and not np.issubdtype(raw.dtype, np.integer)):
         raise MuscleError(f"{owner}: {name} = {_fmt(raw)}; allowed: {allowed}")
     idx = raw.astype(np.int64)
-    if idx.size and (idx.min() < 0 or idx.max() >= n):
+    if idx.size and (idx.min() < 0 or (n is not None and idx.max() >= n)):
         raise MuscleError(f"{owner}: {name} = {_fmt(idx)}; allowed: {allowed}")
     return idx
 

@@ -51,7 +51,7 @@ class Eyeball:
 
     def __init__(self, center: object, node_indices: object) -> None:
         self._center = check_vector("Eyeball", "center", center)
-        self._nodes = check_indices("Eyeball", "node_indices", node_indices, np.iinfo(np.int64).max)
+        self._nodes = check_indices("Eyeball", "node_indices", node_indices)
         if self._nodes.size == 0:
             raise MuscleError("Eyeball: node_indices is empty; allowed: at least one node index")
 
@@ -99,7 +99,7 @@ class Pupil:
         self._center = check_vector("Pupil", "center", center)
         n = check_vector("Pupil", "normal", normal, nonzero=True)
         self._normal = n / np.linalg.norm(n)
-        self._rim = check_indices("Pupil", "rim_indices", rim_indices, np.iinfo(np.int64).max)
+        self._rim = check_indices("Pupil", "rim_indices", rim_indices)
         if self._rim.size == 0:
             raise MuscleError("Pupil: rim_indices is empty; allowed: at least one node index")
 

@@ -60,7 +60,7 @@ def test_never_penetrates_and_full_closure_touches():
     assert np.all(c.gaps(c.apply(p)) >= -1e-12)
     np.testing.assert_allclose(c.gaps(c.apply(p, 1.0)), 0.0, atol=1e-12)
     q = c.apply(p)
-    assert np.array_equal(c.apply(q), q) or np.allclose(c.apply(q), q, atol=1e-12)  # idempotent
+    np.testing.assert_allclose(c.apply(q), q, atol=1e-12)  # idempotent
 
 
 def test_falloff_spread_weights():
