@@ -183,14 +183,14 @@ class MuscleModel:
         # -- sequential: per muscle, every node that could reach its zone --------------------
         self._seq_nodes = self._seq_cands = self._seq_rest = self._seq_bound = None
         if self._mode == "sequential":
-            # moved[i] bounds how far node i can have moved before muscle j acts: the sum of
+            # slack[i] bounds how far node i can have moved before muscle j acts: the sum of
             # the largest moves of the earlier muscles whose candidate sets hold node i.
             # A node outside every earlier candidate set is still at rest, so this is exact.
-            moved = np.zeros(n)
+            slack = np.zeros(n)
             cands = []
             for m in self._muscles:
-                c = np.flatnonzero(m.reach_mask(r, moved) & movable)
-                moved[c] += m.max_displacement(method)
+                c = np.flatnonzero(m.reach_mask(r, slack) & movable)
+                slack[c] += m.max_displacement(method)
                 cands.append(c)
             nodes = np.unique(np.concatenate(cands)) if cands else np.zeros(0, int)
             self._seq_nodes = nodes
@@ -226,6 +226,11 @@ class MuscleModel:
     def jaw(self) -> Jaw | None:
         """The jaw actually applied (rigid parts at weight 1, static parts at 0), or None."""
         return self._jaw
+
+    @property
+    def rigid(self) -> dict[str, np.ndarray]:
+        """Part name -> (k,) int64 node indices riding the jaw rigidly (a fresh dict)."""
+        return dict(self._rigid)
 
     @property
     def reach(self) -> np.ndarray:

@@ -131,6 +131,7 @@ def test_rigid_parts_ride_the_jaw_and_are_not_deformed():
     c = math.cos(math.pi / 4)
     np.testing.assert_allclose(out[0], [1.75 * c, 1.75 * c, 0], atol=1e-12)  # 45 deg
     assert m.jaw.weights.tolist() == [0.5, 1.0]
+    assert m.rigid["lower_teeth"].tolist() == [1]
 
 
 def test_static_parts_never_move():
