@@ -8,8 +8,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import run_python
 
+from conftest import run_python
 from visemes.errors import LipstimError
 
 pytestmark = pytest.mark.render

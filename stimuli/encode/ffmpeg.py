@@ -62,7 +62,9 @@ def h264_args(width: int, height: int, fps: Fraction, crf: int, preset: str) -> 
         "-i",
         "pipe:0",
         "-vf",
-        "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,format=yuv420p",
+        "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,"
+        "format=yuv420p,"
+        "setparams=range=tv:color_primaries=bt709:color_trc=bt709:colorspace=bt709",
         "-c:v",
         "libx264",
         "-preset",
