@@ -7,13 +7,14 @@ exact frame times.  An unknown method or keyword is an error that lists the vali
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from fractions import Fraction
 
 from coarticulation import waters_parke
 from coarticulation.timebase import frame_count, frame_times, parse_fps
 from coarticulation.tracks import Tracks
 from visemes.errors import LipstimError
-from visemes.segments import Segment
+from visemes.segments import SILENCE, Segment
 from visemes.targets import TargetTable, load_targets
 
 
@@ -54,6 +55,12 @@ def make_tracks(
     targets = targets or load_targets()
     n = frame_count(segments[-1].end, fps)
     times = frame_times(n, fps)
+    segments = list(segments)
+    if segments[-1].symbol == SILENCE:
+        # The lead-out silence runs to the end of the last frame, so the phonemes span
+        # exactly the video: n / fps seconds (to the microsecond).
+        last = segments[-1]
+        segments[-1] = replace(last, end=max(last.end, round(float(n / fps), 6)))
     values, used = func(segments, targets, times, fps, **params)
     used = {"targets": targets.origin, **used}
-    return Tracks(fps, targets.channel_names, values, list(segments), method, used)
+    return Tracks(fps, targets.channel_names, values, segments, method, used)

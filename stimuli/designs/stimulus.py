@@ -124,6 +124,7 @@ def render_stimulus(
     fps = parse_fps(s.fps)
     segments = segments_from_input(text, rate=s.rate)
     tracks = make_tracks(segments, fps=fps, method=s.method)
+    segments = tracks.segments  # the lead-out silence now ends with the last frame
     face = face or load_face(s.face)
     encoding = Encoding("gamma-2.2", "bt709")
     lut = transfer_lut(encoding.source, encoding.transfer)
