@@ -64,8 +64,8 @@ t2=$(stamp)
 note "./run demo (first run: installs Debian packages and .venv, then renders)"
 in_root "cd /root/lipstim && ./run demo" 2>&1 | tee -a "$log"
 t3=$(stamp)
-note "./run demo again (idempotent: must start in seconds)"
-in_root "cd /root/lipstim && ./run demo --quiet" 2>&1 | tee -a "$log"
+note "./run setup again (idempotent: must take seconds)"
+in_root "cd /root/lipstim && ./run setup && ./run lipstim --version" 2>&1 | tee -a "$log"
 t4=$(stamp)
 note "./run test"
 set +e
@@ -74,5 +74,5 @@ rc=${PIPESTATUS[0]}
 set -e
 t5=$(stamp)
 note "probe of demo-out/aba.mp4: $(in_root "cd /root/lipstim && .venv/bin/python -c \"import av; s=av.open('demo-out/aba.mp4').streams.video[0]; print(s.codec_context.name, s.codec_context.pix_fmt, s.base_rate, s.average_rate, s.frames, 'frames')\"")"
-note "summary: debootstrap $(elapsed "$t0" "$t1") s; first ./run demo $(elapsed "$t2" "$t3") s; second ./run demo $(elapsed "$t3" "$t4") s; ./run test $(elapsed "$t4" "$t5") s (exit $rc)"
+note "summary: debootstrap $(elapsed "$t0" "$t1") s; first ./run demo $(elapsed "$t2" "$t3") s; second ./run setup $(elapsed "$t3" "$t4") s; ./run test $(elapsed "$t4" "$t5") s (exit $rc)"
 exit "$rc"
