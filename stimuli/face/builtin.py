@@ -112,9 +112,13 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     parts : dict name -> Part
         ``skin``, ``eyes``, ``mouth`` (cavity), ``teeth_upper``, ``teeth_lower``, ``tongue``.
     landmarks : dict name -> (3,) float64 mm
-        Points, plus ``*_index`` entries (skin vertex indices) for the lip contour.
+        Points, plus ``*_index`` entries (skin vertex indices) for the lip contour and for
+        the skin above (``upper_lip_region_index``) and below (``lower_lip_region_index``) the
+        mouth slit.
     info : dict
-        ``jaw_pivot`` (3,), ``jaw_axis`` (3,), ``jaw_weights`` {part: (N,) float64}.
+        ``jaw_pivot`` (3,), ``jaw_axis`` (3,), ``jaw_weights`` {part: (N,) float64},
+        ``teeth_arches`` {part: the rest-pose swept box of :func:`_arch` as ``half_width``,
+        ``depth``, ``thickness``, ``y_top``, ``y_bottom``, ``z_front`` (mm)}.
     """
     d = table.data
     head, eyes, nose = d["head"], d["eyes"], d["nose"]
@@ -203,6 +207,10 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     base_all = np.vstack([base, base[slit], poles])
     is_lower_lip = np.zeros(len(skin), dtype=bool)
     is_lower_lip[list(dup.values())] = True
+    grid_row = np.full(len(skin), -1)
+    grid_row[: n_rows * n_cols] = np.arange(n_rows * n_cols) // n_cols
+    above_slit = grid_row > j_m
+    below_slit = ((grid_row >= 0) & (grid_row < j_m)) | is_lower_lip
     centre_col = slit[np.argmin(np.abs(skin[slit, 0]))]
 
     # --- colours ------------------------------------------------------------------------------
@@ -262,11 +270,23 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
     y_s = float(skin[centre_col, 1])  # the stomion as displaced
     z_teeth = z_lip - mouth["lip_fullness"] - teeth["setback"]
     cav_v, _, cav_f = _ellipsoid((0, y_s - 4, z_teeth - 16), (hw * 0.62, 22, 26), 3, inward=True)
-    up_v, up_f = _arch(
-        teeth, y_s + teeth["height"] - teeth["upper_show"], y_s - teeth["upper_show"], z_teeth
-    )
+    up_box = (y_s + teeth["height"] - teeth["upper_show"], y_s - teeth["upper_show"], z_teeth)
+    up_v, up_f = _arch(teeth, *up_box)
     lo_top = y_s - teeth["upper_show"] + 2.0
-    lo_v, lo_f = _arch(teeth, lo_top, lo_top - teeth["height"], z_teeth - teeth["thickness"] - 0.5)
+    lo_box = (lo_top, lo_top - teeth["height"], z_teeth - teeth["thickness"] - 0.5)
+    lo_v, lo_f = _arch(teeth, *lo_box)
+    # The swept boxes the arches are built from (rest pose), for the contact constraint.
+    arches = {
+        name: {
+            "half_width": teeth["arch_width"] / 2,
+            "depth": teeth["arch_depth"],
+            "thickness": teeth["thickness"],
+            "y_top": box[0],
+            "y_bottom": box[1],
+            "z_front": box[2],
+        }
+        for name, box in (("teeth_upper", up_box), ("teeth_lower", lo_box))
+    }
     to_v, _, to_f = _ellipsoid((0, y_s - 15, z_teeth - 30), (hw * 0.42, 6, 18), 2)
 
     def part(name, verts, f, col, material):
@@ -319,6 +339,10 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
         "chin_index": np.array(chin_i),
         "upper_lip_contour_index": slit.copy(),
         "lower_lip_contour_index": np.array([dup[int(v)] for v in slit]),
+        # Which side of the mouth slit each skin vertex is on (by mesh row, so the curved
+        # contour cannot mislead a height test): the lips' contact correction spreads onto these.
+        "upper_lip_region_index": np.flatnonzero(above_slit),
+        "lower_lip_region_index": np.flatnonzero(below_slit),
         "mouth_corner_l": corner_pts["l"],
         "mouth_corner_r": corner_pts["r"],
         "mouth_center": np.array([0.0, skin[centre_col, 1], z_lip - 6.0]),
@@ -344,5 +368,10 @@ def build_head(table: DataTable) -> tuple[dict[str, Part], dict[str, np.ndarray]
         "teeth_lower": np.ones(len(lo_v)),
         "tongue": np.ones(len(to_v)),
     }
-    info = {"jaw_pivot": pivot, "jaw_axis": np.array([1.0, 0.0, 0.0]), "jaw_weights": weights}
+    info = {
+        "jaw_pivot": pivot,
+        "jaw_axis": np.array([1.0, 0.0, 0.0]),
+        "jaw_weights": weights,
+        "teeth_arches": arches,
+    }
     return parts, landmarks, info
