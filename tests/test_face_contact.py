@@ -1,0 +1,324 @@
+"""Contact on the posed face (issue 3): lips never pass through each other or the teeth, and
+``lip_closure`` = 1 really closes them.  Everything is measured on ``Face.pose`` output; the
+"inside the teeth" check is an independent ray-casting test against the teeth's own meshes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import stimuli.face
+from stimuli.face.contact import ToothArch
+from stimuli.face.face import load_face
+from visemes.errors import LipstimError
+
+DEFAULT_TOML = Path(stimuli.face.__file__).parent / "data" / "default.toml"
+ROUND = {"orbicularis_oris": 1.0}
+SPREAD = {"risorius_l": 0.7, "risorius_r": 0.7}
+
+
+def pair_gaps(face, skin: np.ndarray) -> np.ndarray:
+    """Inner-lip gap (mm, along +y) of every upper/lower contour pair."""
+    up = face.landmarks["upper_lip_contour_index"]
+    lo = face.landmarks["lower_lip_contour_index"]
+    return skin[up, 1] - skin[lo, 1]
+
+
+def inside_mesh(points: np.ndarray, verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(M,) bool: the point is inside the closed triangle mesh (ray parity, Moller-Trumbore).
+
+    The ray is slightly tilted off the axes so it does not run along the mesh's edges.
+    """
+    out = np.zeros(len(points), dtype=bool)
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    cand = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
+    if cand.size == 0:
+        return out
+    ray = np.array([0.0123, 0.0217, 1.0])
+    ray /= np.linalg.norm(ray)
+    a, b, c = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]
+    e1, e2 = b - a, c - a
+    h = np.cross(ray, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(det) > 1e-12
+    a, e1, e2, h, det = a[ok], e1[ok], e2[ok], h[ok], det[ok]
+    for chunk in np.array_split(cand, max(1, cand.size // 500)):
+        s = points[chunk][:, None, :] - a[None]
+        u = np.einsum("pfj,fj->pf", s, h) / det
+        q = np.cross(s, e1[None])
+        v = (q @ ray) / det
+        t = np.einsum("pfj,fj->pf", q, e2) / det
+        hits = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        out[chunk] = hits.sum(axis=1) % 2 == 1
+    return out
+
+
+def skin_in_teeth(face, posed: dict) -> int:
+    """How many skin vertices lie inside either posed tooth arch."""
+    skin = posed["skin"]
+    return sum(
+        int(inside_mesh(skin, posed[name], face.parts[name].faces).sum())
+        for name in ("teeth_upper", "teeth_lower")
+    )
+
+
+def face_variant(tmp_path: Path, name: str, old: str, new: str):
+    """A face built from default.toml with one line replaced."""
+    text = DEFAULT_TOML.read_text()
+    assert old in text, old
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text.replace(old, new))
+    return load_face(path)
+
+
+@pytest.fixture(scope="module")
+def buck_face(tmp_path_factory):
+    """A face whose upper incisors stand 3.5 mm in front of its lips at rest (setback -8 mm):
+    the teeth constraint has real work to do on it."""
+    tmp = tmp_path_factory.mktemp("buck")
+    return face_variant(tmp, "buck", "setback = 5.0 ", "setback = -8.0 ")
+
+
+# --- lips vs lips, closure -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("jaw", [0.0, 3.0, 6.0])
+@pytest.mark.parametrize("oo", [0.0, 1.0])
+@pytest.mark.parametrize("ris", [0.0, 0.7])
+def test_closure_closes_the_lips(face, jaw, oo, ris):
+    values = {"jaw_deg": jaw, "orbicularis_oris": oo, "risorius_l": ris, "risorius_r": ris}
+    skin = face.pose({**values, "lip_closure": 1.0})["skin"]
+    assert 0.0 <= face.lip_aperture(skin) <= 0.5  # design §3.3: measured gap <= 0.5 mm
+    gaps = pair_gaps(face, skin)
+    assert gaps.min() >= 0.0 and gaps.max() <= 0.5  # along the whole contour, not only mid
+
+
+def test_closure_has_something_to_close(face):
+    # Not vacuous: without closure the jaw's 6 deg opens the lips by several mm (rounded).
+    open_ = face.pose({"jaw_deg": 6.0, **ROUND})["skin"]
+    assert face.lip_aperture(open_) > 5.0
+    assert pair_gaps(face, open_).min() > 0.5
+
+
+def test_partial_closure_scales_the_gap(face):
+    # lip_closure c leaves (1 - c) of every open gap: c = 0.5 at jaw 6 halves the aperture.
+    open_ = face.pose({"jaw_deg": 6.0})["skin"]
+    half = face.pose({"jaw_deg": 6.0, "lip_closure": 0.5})["skin"]
+    assert face.lip_aperture(half) == pytest.approx(face.lip_aperture(open_) / 2, abs=1e-9)
+    np.testing.assert_allclose(pair_gaps(face, half), pair_gaps(face, open_) / 2, atol=1e-9)
+
+
+def test_closure_is_mostly_the_lower_lip_rising(face):
+    values = {"jaw_deg": 6.0, **ROUND}
+    open_ = face.pose(values)["skin"]
+    shut = face.pose({**values, "lip_closure": 1.0})["skin"]
+    up = int(face.landmarks["upper_lip_inner_index"])
+    lo = int(face.landmarks["lower_lip_inner_index"])
+    rise = shut[lo, 1] - open_[lo, 1]
+    drop = open_[up, 1] - shut[up, 1]
+    assert rise > 0 and drop > 0
+    assert rise >= 2 * drop  # the lower lip does most of it (70 % with the shipped table)
+    # They meet between where they were, and only heights change (no sideways or depth jump).
+    assert shut[lo, 1] == pytest.approx(shut[up, 1], abs=1e-9)
+    assert open_[lo, 1] < shut[lo, 1] < open_[up, 1]
+    np.testing.assert_array_equal(shut[:, [0, 2]], open_[:, [0, 2]])
+
+
+def test_lips_never_interpenetrate_over_a_grid(face):
+    # Every contour pair, for jaw angles across the channel range (-2 deg clenches the lower lip
+    # up into the upper one) and combinations of lip muscles and closure.
+    raw = face.skin_model.deform({}, jaw_deg=-2.0)
+    assert pair_gaps(face, raw).min() < -2.0  # the muscle model alone does interpenetrate
+    jaws = [-2.0, -1.0, -0.3, 0.0, 0.5, 3.0, 6.0, 10.0, 14.0, 20.0, 25.0]
+    for jaw, oo, ris, zyg, c in itertools.product(
+        jaws, (0.0, 0.5, 1.0), (0.0, 0.7, 1.0), (0.0, 1.0), (0.0, 0.5, 1.0)
+    ):
+        values = {
+            "jaw_deg": jaw,
+            "orbicularis_oris": oo,
+            "risorius_l": ris,
+            "risorius_r": ris,
+            "zygomatic_major_l": zyg,
+            "zygomatic_major_r": zyg,
+            "lip_closure": c,
+        }
+        skin = face.pose(values)["skin"]
+        assert pair_gaps(face, skin).min() >= 0.0, values
+        assert face.lip_aperture(skin) >= 0.0, values
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    jaw=st.floats(-2.0, 30.0),
+    acts=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5),
+    closure=st.floats(0.0, 1.0),
+)
+def test_lips_never_interpenetrate_property(face, jaw, acts, closure):
+    names = ("orbicularis_oris", "risorius_l", "risorius_r", "zygomatic_major_l")
+    values = dict(zip(names, acts, strict=False))
+    values.update(zygomatic_major_r=acts[4], jaw_deg=jaw, lip_closure=closure)
+    skin = face.pose(values)["skin"]
+    assert pair_gaps(face, skin).min() >= 0.0
+
+
+def test_closure_zero_changes_nothing_when_lips_are_apart(face):
+    # Where nothing interpenetrates, closure 0 (or no lip_closure channel) is the pure muscle
+    # model + jaw, vertex for vertex.
+    for jaw, acts in itertools.product((0.0, 3.0, 6.0, 14.0, 25.0), ({}, ROUND, SPREAD)):
+        raw = face.skin_model.deform(acts, jaw_deg=jaw)
+        assert pair_gaps(face, raw).min() >= 0.0
+        without = face.pose({**acts, "jaw_deg": jaw})["skin"]
+        zero = face.pose({**acts, "jaw_deg": jaw, "lip_closure": 0.0})["skin"]
+        np.testing.assert_array_equal(without, raw)
+        np.testing.assert_array_equal(zero, raw)
+
+
+def test_closure_correction_is_smooth(face):
+    # Closing from jaw 6 with rounding moves the inner midline by about 6.7 mm (lower) and
+    # 2.9 mm (upper).  A kink would put a large part of that on one mesh edge; spread over the
+    # lip it changes by at most 1.5 mm between any two neighbouring vertices, and the closed
+    # lip line has no corner (second difference along the contour <= 0.2 mm at 0.7-0.9 mm
+    # spacing).
+    values = {"jaw_deg": 6.0, **ROUND}
+    open_ = face.pose(values)["skin"]
+    shut = face.pose({**values, "lip_closure": 1.0})["skin"]
+    corr = shut[:, 1] - open_[:, 1]
+    up = face.landmarks["upper_lip_contour_index"]
+    lo = face.landmarks["lower_lip_contour_index"]
+    assert corr[lo].max() > 6.0 and corr[up].min() < -2.5
+    for contour in (up, lo):
+        assert np.abs(np.diff(corr[contour])).max() <= 1.5
+    assert np.abs(np.diff(shut[up, 1], 2)).max() <= 0.2
+    faces = face.parts["skin"].faces
+    edges = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    assert np.abs(corr[edges[:, 0]] - corr[edges[:, 1]]).max() <= 1.5
+    # The lip follows its contour: the row just inside the lower lip (1 mm below the inner
+    # midline at rest) moves by at least 90 % of the contour's move.
+    rest = face.parts["skin"].vertices
+    mid_lo = int(face.landmarks["lower_lip_inner_index"])
+    below = np.flatnonzero(
+        (np.abs(rest[:, 0]) < 0.1)
+        & (rest[:, 1] < rest[mid_lo, 1] - 0.5)
+        & (rest[:, 1] > rest[mid_lo, 1] - 1.5)
+        & (rest[:, 2] > 80)
+    )
+    assert below.size == 1
+    assert corr[below[0]] >= 0.9 * corr[mid_lo]
+
+
+def test_lip_closure_channel_is_checked(face):
+    for bad in (1.5, -0.2, math.nan):
+        with pytest.raises(LipstimError, match="lip_closure"):
+            face.pose({"lip_closure": bad})
+
+
+# --- lips vs teeth ---------------------------------------------------------------------------
+
+
+def test_inside_mesh_helper(face):
+    teeth = face.parts["teeth_upper"]
+    n = len(teeth.vertices) // 4  # front-top ring, front-bottom, back-bottom, back-top
+    centre = teeth.vertices[[n // 2, n + n // 2, 2 * n + n // 2, 3 * n + n // 2]].mean(axis=0)
+    front = centre + [0.0, 0.0, 10.0]
+    assert inside_mesh(np.array([centre, front]), teeth.vertices, teeth.faces).tolist() == [
+        True,
+        False,
+    ]
+
+
+@pytest.mark.parametrize("acts", [{}, ROUND, SPREAD], ids=["neutral", "rounded", "spread"])
+def test_no_skin_inside_the_teeth_over_the_jaw_sweep(face, acts):
+    for jaw, c in itertools.product(np.arange(0.0, 25.1, 2.5), (0.0, 1.0)):
+        posed = face.pose({**acts, "jaw_deg": float(jaw), "lip_closure": c})
+        assert skin_in_teeth(face, posed) == 0, (acts, jaw, c)
+
+
+@pytest.mark.parametrize("acts", [{}, ROUND, SPREAD], ids=["neutral", "rounded", "spread"])
+def test_teeth_push_lips_out_on_a_face_with_protruding_teeth(buck_face, acts):
+    face = buck_face
+    # Not vacuous: the muscle model alone leaves lips inside these teeth.
+    raw = dict(face.pose({**acts, "jaw_deg": 0.0}))
+    raw["skin"] = face.skin_model.deform(acts, jaw_deg=0.0)
+    if not acts:
+        assert skin_in_teeth(face, raw) > 100
+    for jaw, c in itertools.product(np.arange(0.0, 25.1, 5.0), (0.0, 1.0)):
+        posed = face.pose({**acts, "jaw_deg": float(jaw), "lip_closure": c})
+        assert skin_in_teeth(face, posed) == 0, (acts, jaw, c)
+        assert pair_gaps(face, posed["skin"]).min() >= 0.0  # and the lips still do not cross
+
+
+def test_teeth_push_is_smooth_and_forward(buck_face):
+    face = buck_face
+    faces = face.parts["skin"].faces
+    edges = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    for jaw in (0.0, 5.0, 15.0):
+        lips_only = face.contact.close_lips(face.skin_model.deform({}, jaw_deg=jaw), 0.0)
+        push = face.pose({"jaw_deg": jaw})["skin"] - lips_only
+        size = np.linalg.norm(push, axis=1)
+        assert size.max() > 3.0  # the incisors stand 3.5 mm proud of the lips
+        assert np.all(push[:, 1] == 0.0)  # horizontal: lip gaps are untouched
+        assert np.all(push[size > 0, 2] > 0.0)  # out to the front, never into the mouth
+        # Draped, not stepped: no edge takes more than half of the largest push.
+        step = np.linalg.norm(push[edges[:, 0]] - push[edges[:, 1]], axis=1)
+        assert step.max() <= 0.5 * size.max()
+
+
+def test_tooth_arch_foot_is_the_closest_point():
+    arch = ToothArch(half_width=23.0, depth=30.0, thickness=5.0, y_top=0, y_bottom=-10, z_front=80)
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-30, 30, 400)
+    pts = np.stack([x, np.zeros_like(x), arch.front_z(x) + rng.uniform(-4.0, 15.0, 400)], -1)
+    x0, d = arch.foot(pts)
+    fine = np.linspace(-40, 40, 200_001)
+    curve = np.stack([fine, arch.front_z(fine)], -1)
+    for p, xf, df in zip(pts[::20], x0[::20], d[::20], strict=True):
+        dist = np.hypot(curve[:, 0] - p[0], curve[:, 1] - p[2])
+        best = int(np.argmin(dist))
+        assert xf == pytest.approx(fine[best], abs=1e-3)
+        assert abs(df) == pytest.approx(dist[best], abs=1e-6)
+        assert (df > 0) == (p[2] > arch.front_z(p[0]))
+
+
+def test_tooth_arch_matches_the_built_teeth(face):
+    # The analytic box the constraint uses is the mesh builtin.py makes (upper arch, rest).
+    from stimuli.face.builtin import build_head
+    from visemes.datafiles import load_table
+
+    _, _, info = build_head(load_table("stimuli.face", "default"))
+    arch = ToothArch(**info["teeth_arches"]["teeth_upper"])
+    teeth = face.parts["teeth_upper"]
+    lo, hi = teeth.vertices.min(axis=0) - 1, teeth.vertices.max(axis=0) + 1
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(lo, hi, size=(4000, 3))
+    mesh = inside_mesh(pts, teeth.vertices, teeth.faces)
+    ours = arch.contains(pts)
+    # Chords of the 40-segment mesh cut a sliver off the smooth parabola: allow 1 %.
+    assert mesh.sum() > 300
+    assert np.mean(mesh != ours) < 0.01
+
+
+# --- the [contact] table -------------------------------------------------------------------
+
+
+def test_contact_table_errors_cite_file_and_key(tmp_path):
+    with pytest.raises(LipstimError, match=r"bad1\.toml: key 'contact\.lower_share'.*outside"):
+        face_variant(tmp_path, "bad1", "lower_share = 0.7 ", "lower_share = 1.7 ")
+    with pytest.raises(LipstimError, match=r"bad2\.toml: key 'contact\.teeth_soft_mm'.*> 0"):
+        face_variant(tmp_path, "bad2", "teeth_soft_mm = 1.0 ", "teeth_soft_mm = 0.0 ")
+    with pytest.raises(LipstimError, match=r"bad3\.toml: key 'contact\.upper_spread_mm'.*missing"):
+        face_variant(tmp_path, "bad3", "upper_spread_mm = 8.0 ", "")
+    with pytest.raises(LipstimError, match=r"bad4\.toml: key 'contact\.margin'.*unknown"):
+        face_variant(tmp_path, "bad4", "[contact]\n", "[contact]\nmargin = 1\n")
+
+
+def test_contact_parameters_are_recorded(face):
+    # They go into the stimulus sidecar with the rest of the rig.
+    assert face.rig["contact"]["lower_share"] == 0.7
+    assert set(face.rig["contact"]) >= {"teeth_margin_mm", "upper_spread_mm"}
