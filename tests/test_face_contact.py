@@ -125,10 +125,14 @@ def test_closure_is_mostly_the_lower_lip_rising(face):
     drop = open_[up, 1] - shut[up, 1]
     assert rise > 0 and drop > 0
     assert rise >= 2 * drop  # the lower lip does most of it (70 % with the shipped table)
-    # They meet between where they were, and only heights change (no sideways or depth jump).
-    assert shut[lo, 1] == pytest.approx(shut[up, 1], abs=1e-9)
-    assert open_[lo, 1] < shut[lo, 1] < open_[up, 1]
-    np.testing.assert_array_equal(shut[:, [0, 2]], open_[:, [0, 2]])
+    assert open_[lo, 1] < shut[lo, 1] < open_[up, 1]  # they meet between where they were
+    # The opening jaw swung the lower lip back; closed, it has come forward to meet the upper
+    # lip in depth as well, so no slot shows from the side.
+    assert open_[up, 2] - open_[lo, 2] > 4.0
+    assert shut[lo, 2] > open_[lo, 2] + 2.0
+    up_all = face.landmarks["upper_lip_contour_index"]
+    lo_all = face.landmarks["lower_lip_contour_index"]
+    assert np.linalg.norm(shut[up_all] - shut[lo_all], axis=1).max() <= 0.5
 
 
 def test_lips_never_interpenetrate_over_a_grid(face):
@@ -181,26 +185,28 @@ def test_closure_zero_changes_nothing_when_lips_are_apart(face):
 
 
 def test_closure_correction_is_smooth(face):
-    # Closing from jaw 6 with rounding moves the inner midline by about 6.7 mm (lower) and
-    # 2.9 mm (upper).  A kink would put a large part of that on one mesh edge; spread over the
-    # lip it changes by at most 1.5 mm between any two neighbouring vertices, and the closed
-    # lip line has no corner (second difference along the contour <= 0.2 mm at 0.7-0.9 mm
-    # spacing).
+    # Closing from jaw 6 with rounding moves the lower inner midline by about 8 mm (up and
+    # forward) and the upper by about 3.4 mm.  A kink would put most of that on one mesh edge;
+    # spread over the lip, no edge carries more than a quarter of the largest move (2 mm), and
+    # the closed lip line has no corner (second difference of its height along the contour
+    # <= 0.2 mm at 0.7-0.9 mm spacing).
     values = {"jaw_deg": 6.0, **ROUND}
     open_ = face.pose(values)["skin"]
     shut = face.pose({**values, "lip_closure": 1.0})["skin"]
-    corr = shut[:, 1] - open_[:, 1]
+    move = shut - open_
     up = face.landmarks["upper_lip_contour_index"]
     lo = face.landmarks["lower_lip_contour_index"]
-    assert corr[lo].max() > 6.0 and corr[up].min() < -2.5
+    size = np.linalg.norm(move, axis=1)
+    assert size[lo].max() > 7.0 and size[up].max() > 3.0
     for contour in (up, lo):
-        assert np.abs(np.diff(corr[contour])).max() <= 1.5
+        assert np.linalg.norm(np.diff(move[contour], axis=0), axis=1).max() <= 2.0
     assert np.abs(np.diff(shut[up, 1], 2)).max() <= 0.2
     faces = face.parts["skin"].faces
     edges = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    assert np.abs(corr[edges[:, 0]] - corr[edges[:, 1]]).max() <= 1.5
+    assert np.linalg.norm(move[edges[:, 0]] - move[edges[:, 1]], axis=1).max() <= 2.0
     # The lip follows its contour: the row just inside the lower lip (1 mm below the inner
     # midline at rest) moves by at least 90 % of the contour's move.
+    corr = move[:, 1]
     rest = face.parts["skin"].vertices
     mid_lo = int(face.landmarks["lower_lip_inner_index"])
     below = np.flatnonzero(

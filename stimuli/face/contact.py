@@ -5,19 +5,22 @@ closure target really closes them.  Both are solved as constraints on the positi
 muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
 
 1. **Lips vs lips, and closure.**  For each pair k of facing inner-lip contour vertices the gap
-   along +y is ``g_k = y(upper_k) - y(lower_k)`` (mm; < 0 means interpenetration).  The pair is
-   given the gap ``g'_k = (1 - c) * max(g_k, 0)``, ``c`` being the ``lip_closure`` channel
-   in [0, 1]: penetration is always removed (the lips touch), and ``c = 1`` closes every pair
-   to touching, ``c = 0.5`` halves the gap.  The change ``delta_k = g'_k - g_k`` is shared:
-   the lower lip takes ``lower_share`` of it and the upper lip the rest, so with the default
-   0.7 the lips meet at 70 % of the way up from the lower lip, mostly by the lower lip rising,
-   as in real bilabial closure (the lower lip and jaw do most of the work; the upper lip
-   lowers a little).  Only y changes.  Each contour vertex's move is also spread onto the lip
-   around it by cosine fall-off weights over ``upper_spread_mm`` / ``lower_spread_mm`` of rest
-   distance (:func:`stimuli.muscles.falloff_spread`), so the lips bend into contact rather
-   than the contour row alone moving (no kink).  The gaps are measured with
-   :class:`stimuli.muscles.LipContact`.  Where no pair interpenetrates and ``c = 0`` nothing
-   moves.
+   along +y is ``g_k = y(upper_k) - y(lower_k)`` (mm; < 0 means interpenetration; measured
+   with :class:`stimuli.muscles.LipContact`).  The pair is given the gap
+   ``g'_k = (1 - c) * max(g_k, 0)``, ``c`` being the ``lip_closure`` channel in [0, 1]:
+   penetration is always removed (the lips touch), ``c = 1`` closes every pair to touching
+   and ``c = 0.5`` halves the gap.  Closure also takes away ``c`` of the pair's offset in x
+   and z: the jaw swings the lower lip back as it opens (about 5.6 mm at 6 degrees), and lips
+   that met only in height would leave a slot visible from the side; so with ``c = 1`` the
+   two contour vertices meet at one point.  The change of the pair's offset is shared: the
+   lower lip takes ``lower_share`` of it and the upper lip the rest, so with the default 0.7
+   the lips meet 70 % of the way from the lower lip to the upper, mostly by the lower lip
+   rising (and coming forward), as in real bilabial closure, where the lower lip does most of
+   the work and the upper lip lowers a little.  Each contour vertex's move is also spread
+   onto the lip around it by cosine fall-off weights over ``upper_spread_mm`` /
+   ``lower_spread_mm`` of rest distance (:func:`stimuli.muscles.falloff_spread`), so the
+   lips bend into contact rather than the contour row alone moving (no kink).  Where no pair
+   interpenetrates and ``c = 0`` nothing moves.
 
 2. **Lips vs teeth.**  Each tooth arch is the swept box it is built from
    (:func:`stimuli.face.builtin._arch`): in plan (x, z) the parabola
@@ -36,7 +39,7 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
    ``teeth_taper_mm`` beyond them, so the lip drapes over an incisal edge instead of stepping.
    Lips always leave the teeth toward the front: they live in front of the dental arch.  The
    push is horizontal in world space (no y component), so it does not change the lip gaps of
-   step 1 and the two constraints do not undo each other.
+   step 1 (which are along y) and the two constraints do not undo each other.
 
 Numbers come from the face's ``[contact]`` table; everything that does not depend on the pose
 (pairs, spread weights, candidate vertices) is computed once at load.
@@ -249,9 +252,11 @@ class FaceContact:
     def close_lips(self, skin: np.ndarray, closure: float) -> np.ndarray:
         """Step 1, in place on ``skin`` (N, 3): lip-lip contact and closure. Returns skin."""
         g = self.lips.gaps(skin)
-        delta = (1.0 - closure) * np.maximum(g, 0.0) - g
+        offset = skin[self._upper] - skin[self._lower]  # (M, 3); offset[:, 1] == g
+        delta = -closure * offset  # x and z: (1 - c) of the offset is left
+        delta[:, 1] = (1.0 - closure) * np.maximum(g, 0.0) - g
         if np.any(delta):
-            skin[self._spread_rows, 1] += self._spread @ delta
+            skin[self._spread_rows] += self._spread @ delta
             # Rounding can leave a touching pair at -1e-14 mm: make touching exact.
             neg = skin[self._upper, 1] < skin[self._lower, 1]
             if np.any(neg):
