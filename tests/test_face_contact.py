@@ -260,6 +260,21 @@ def test_teeth_push_lips_out_on_a_face_with_protruding_teeth(buck_face, acts):
         assert pair_gaps(face, posed["skin"]).min() >= 0.0  # and the lips still do not cross
 
 
+@settings(max_examples=30, deadline=None)
+@given(
+    jaw=st.floats(-2.0, 30.0),
+    acts=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5),
+    closure=st.sampled_from([0.0, 0.3, 1.0]),
+)
+def test_no_skin_inside_protruding_teeth_property(buck_face, jaw, acts, closure):
+    names = ("orbicularis_oris", "risorius_l", "risorius_r", "zygomatic_major_l")
+    values = dict(zip(names, acts, strict=False))
+    values.update(zygomatic_major_r=acts[4], jaw_deg=jaw, lip_closure=closure)
+    posed = buck_face.pose(values)
+    assert skin_in_teeth(buck_face, posed) == 0
+    assert pair_gaps(buck_face, posed["skin"]).min() >= 0.0
+
+
 def test_teeth_push_is_smooth_and_forward(buck_face):
     face = buck_face
     faces = face.parts["skin"].faces

@@ -39,7 +39,10 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
    ``teeth_taper_mm`` beyond them, so the lip drapes over an incisal edge instead of stepping.
    Lips always leave the teeth toward the front: they live in front of the dental arch.  The
    push is horizontal in world space (no y component), so it does not change the lip gaps of
-   step 1 (which are along y) and the two constraints do not undo each other.
+   step 1 (which are along y) and the two constraints do not undo each other.  In the frame of
+   a turned lower jaw a horizontal push has a vertical part, so a vertex in the taper band
+   pushed part of the way can rise into the arch; a second, hard pass over the vertices that
+   moved sends any still inside the box straight to ``d = m``.
 
 Numbers come from the face's ``[contact]`` table; everything that does not depend on the pose
 (pairs, spread weights, candidate vertices) is computed once at load.
@@ -64,6 +67,17 @@ UP = np.array([0.0, 1.0, 0.0])
 def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
     t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
+
+
+def _in_box(points: np.ndarray, idx: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The entries of ``idx`` whose points lie strictly inside the box (one axis at a time,
+    most selective first: cheaper than a full (M, 3) comparison)."""
+    for axis in (1, 2, 0):
+        v = points[idx, axis]
+        idx = idx[(v > lo[axis]) & (v < hi[axis])]
+        if idx.size == 0:
+            break
+    return idx
 
 
 @dataclass(frozen=True)
@@ -251,8 +265,8 @@ class FaceContact:
 
     def close_lips(self, skin: np.ndarray, closure: float) -> np.ndarray:
         """Step 1, in place on ``skin`` (N, 3): lip-lip contact and closure. Returns skin."""
-        g = self.lips.gaps(skin)
-        offset = skin[self._upper] - skin[self._lower]  # (M, 3); offset[:, 1] == g
+        offset = skin[self._upper] - skin[self._lower]  # (M, 3)
+        g = offset[:, 1]  # = self.lips.gaps(skin) (up = +y), without re-validating the mesh
         delta = -closure * offset  # x and z: (1 - c) of the offset is left
         delta[:, 1] = (1.0 - closure) * np.maximum(g, 0.0) - g
         if np.any(delta):
@@ -265,8 +279,6 @@ class FaceContact:
 
     def push_off_teeth(self, skin: np.ndarray, jaw_deg: float) -> np.ndarray:
         """Step 2, in place on ``skin`` (N, 3): move lip vertices out of the teeth. Returns skin."""
-        p = self.params
-        m, s, taper = p.teeth_margin_mm, p.teeth_soft_mm, p.teeth_taper_mm
         if self._cand.size == 0:
             return skin
         # World boxes around each arch's (rotated) active box, then one pass over the
@@ -282,54 +294,80 @@ class FaceContact:
                 boxes.append((theta, box[0], box[1]))
         lo_all = np.min([b[1] for b in boxes], axis=0)
         hi_all = np.max([b[2] for b in boxes], axis=0)
-        col = skin[self._cand, 2]
-        first = self._cand[(col > lo_all[2]) & (col < hi_all[2])]
-        world = skin[first]
-        first = first[np.all((world > lo_all) & (world < hi_all), axis=1)]
+        first = _in_box(skin, self._cand, lo_all, hi_all)
         if first.size == 0:
             return skin
-        world = skin[first]
         for (_, arch, jaw, _, _), (theta, lo, hi) in zip(self._arches, boxes, strict=True):
-            near = np.flatnonzero(np.all((world > lo) & (world < hi), axis=1))
-            if near.size == 0:
-                continue
-            idx, pts = first[near], world[near]
-            if theta != 0.0:
-                pts = rotate_about_axis(pts, jaw.pivot, jaw.axis, -theta)
-            # A point a height h above the front curve is at least h / sqrt(1 + slope^2) from
-            # it (the concave curve lies below its tangent there): far ones skip the solve.
-            keep = arch.clearance_lower_bound(pts) < m + s
-            if not np.any(keep):
-                continue
-            idx, pts, near = idx[keep], pts[keep], near[keep]
-            x0, d = arch.foot(pts)
-            y = pts[:, 1]
+            idx = _in_box(skin, first, lo, hi)
+            if idx.size:
+                moved = self._push(skin, idx, arch, jaw, theta, hard=False)
+                if moved.size:
+                    self._push(skin, moved, arch, jaw, theta, hard=True)
+        return skin
+
+    def _push(
+        self,
+        skin: np.ndarray,
+        idx: np.ndarray,
+        arch: ToothArch,
+        jaw: Jaw | None,
+        theta: float,
+        hard: bool,
+    ) -> np.ndarray:
+        """Push skin[idx] out of one arch, in place; returns the indices that moved.
+
+        Soft (the main pass): the eased, windowed push of the module docstring.  Hard (the
+        check after it, on the vertices it moved): any that are still inside the box plus
+        the margin go straight to ``d = m``.  They exist because a horizontal push has a
+        vertical component in the frame of a turned lower jaw: a vertex in the taper band just
+        below the arch, pushed only part of the way, can rise into it.
+        """
+        p = self.params
+        m, s, taper = p.teeth_margin_mm, p.teeth_soft_mm, p.teeth_taper_mm
+        pts = skin[idx]
+        if theta != 0.0:
+            pts = rotate_about_axis(pts, jaw.pivot, jaw.axis, -theta)
+        # A point a height h above the front curve is at least h / sqrt(1 + slope^2) from it
+        # (the concave curve lies below its tangent there): far ones skip the solve.
+        reach = m if hard else m + s
+        keep = arch.clearance_lower_bound(pts) < reach
+        if not np.any(keep):
+            return idx[:0]
+        idx, pts = idx[keep], pts[keep]
+        x0, d = arch.foot(pts)
+        y = pts[:, 1]
+        if hard:
+            hit = (
+                (d < m) & (np.abs(x0) <= arch.half_width) & (y >= arch.y_bottom) & (y <= arch.y_top)
+            )
+            if not np.any(hit):
+                return idx[:0]
+            need = m - d[hit]
+        else:
             w = (1.0 - _smoothstep(arch.half_width, arch.half_width + taper, np.abs(x0))) * (
                 _smoothstep(arch.y_bottom - taper, arch.y_bottom, y)
                 * (1.0 - _smoothstep(arch.y_top, arch.y_top + taper, y))
             )
             hit = (d < m + s) & (w > 0.0)
             if not np.any(hit):
-                continue
+                return idx[:0]
             dh = d[hit]
             need = w[hit] * (m + s * np.exp((dh - m) / s - 1.0) - dh)  # along the normal, > 0
-            n2 = arch.normal(x0[hit])
-            normal = np.stack([n2[:, 0], np.zeros(len(n2)), n2[:, 1]], -1)
-            if theta != 0.0:
-                normal = rotate_about_axis(normal, np.zeros(3), jaw.axis, theta)
-            # Push horizontally (world), by enough to cover `need` along the normal: moving s
-            # along horiz / |horiz| gains s * |horiz| along the normal.  Only a jaw turned
-            # beyond any speech angle (|horiz| < 0.5) falls back to the normal itself.
-            horiz = normal.copy()
-            horiz[:, 1] = 0.0
-            hn = np.linalg.norm(horiz, axis=1)
-            steep = hn < 0.5
-            horiz[steep] = normal[steep]
-            hn[steep] = 1.0
-            moved = idx[hit]
-            skin[moved] += horiz * (need / (hn * hn))[:, None]
-            world[near[hit]] = skin[moved]
-        return skin
+        n2 = arch.normal(x0[hit])
+        normal = np.stack([n2[:, 0], np.zeros(len(n2)), n2[:, 1]], -1)
+        if theta != 0.0:
+            normal = rotate_about_axis(normal, np.zeros(3), jaw.axis, theta)
+        # Push horizontally (world), by enough to cover `need` along the normal: moving s
+        # along horiz / |horiz| gains s * |horiz| along the normal.  Only a jaw turned beyond
+        # any speech angle (|horiz| < 0.5) falls back to the normal itself.
+        horiz = normal.copy()
+        horiz[:, 1] = 0.0
+        hn = np.linalg.norm(horiz, axis=1)
+        steep = hn < 0.5
+        horiz[steep] = normal[steep]
+        hn[steep] = 1.0
+        skin[idx[hit]] += horiz * (need / (hn * hn))[:, None]
+        return idx[hit]
 
     def apply(self, skin: np.ndarray, closure: float, jaw_deg: float) -> np.ndarray:
         """New (N, 3) skin: :meth:`close_lips` then :meth:`push_off_teeth` (module docstring)."""
