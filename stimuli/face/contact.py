@@ -5,8 +5,9 @@ closure target really closes them.  Both are solved as constraints on the positi
 muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
 
 1. **Lips vs lips, and closure.**  For each pair k of facing inner-lip contour vertices the gap
-   along +y is ``g_k = y(upper_k) - y(lower_k)`` (mm; < 0 means interpenetration; measured
-   with :class:`stimuli.muscles.LipContact`).  The pair is given the gap
+   along +y is ``g_k = y(upper_k) - y(lower_k)`` (mm; < 0 means interpenetration; the gap of
+   :class:`stimuli.muscles.LipContact` with up = +y, which also checks the pairs).  The pair
+   is given the gap
    ``g'_k = (1 - c) * max(g_k, 0)``, ``c`` being the ``lip_closure`` channel in [0, 1]:
    penetration is always removed (the lips touch), ``c = 1`` closes every pair to touching
    and ``c = 0.5`` halves the gap.  Closure also takes away ``c`` of the pair's offset in x
@@ -27,9 +28,9 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
    ``z = z_front - depth * (x / half_width)^2`` for ``|x| <= half_width`` and the strip
    ``thickness`` behind it along its normal; in height ``y_bottom <= y <= y_top``.  The lower
    arch rides the jaw rigidly, so skin vertices are taken into its rest frame by the inverse
-   jaw rotation.  For each candidate vertex (skin within ``teeth_reach_mm`` of an arch at rest:
-   the lips and the skin around the mouth) the closest point on the parabola gives the foot parameter ``x0`` and the signed
-   distance ``d`` in front of the teeth.  A vertex whose ``d`` is below ``teeth_margin_mm +
+   jaw rotation.  For each candidate vertex (skin within ``teeth_reach_mm`` of an arch at
+   rest: the lips and the skin around the mouth) the closest point on the parabola gives the
+   foot parameter ``x0`` and the signed distance ``d`` in front of the teeth.  A vertex whose ``d`` is below ``teeth_margin_mm +
    teeth_soft_mm`` is pushed out to
 
        d' = m + s * exp((d - m) / s - 1)        (m = teeth_margin_mm, s = teeth_soft_mm)
@@ -207,8 +208,10 @@ class FaceContact:
         self.lips = LipContact(upper, lower, up=UP)
         self._upper, self._lower = upper, lower
         su, sl = 1.0 - params.lower_share, params.lower_share
-        # One (N, M) matrix per lip: the share of pair k's gap change that node n takes,
-        # signed (+up for the upper lip, -up for the lower); contour rows take it all.
+        # One (N, M) matrix for both lips: the share of the change of pair k's offset that
+        # node n takes, + for the upper lip (1 - lower_share, fading with rest distance) and
+        # - for the lower (lower_share, fading); the contour vertices take their full share.
+        # Only the rows that move are kept.
         n, m = len(rest), upper.size
         wu = falloff_spread(
             rest, upper, landmarks["upper_lip_region_index"], params.upper_spread_mm
