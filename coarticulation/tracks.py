@@ -1,4 +1,7 @@
-"""Tracks: articulatory channels sampled at exact frame times, with CSV and JSON I/O."""
+"""Tracks: articulatory channels sampled at exact frame times, with CSV and JSON I/O.
+
+The TextGrid export (phones and events tiers) is in :mod:`coarticulation.events`.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +18,8 @@ import numpy as np
 from coarticulation.timebase import fps_string, frame_times, parse_fps
 from visemes.errors import LipstimError
 from visemes.segments import Segment
+
+JSON_FORMAT = "lipstim-tracks/1"
 
 
 @dataclass
@@ -142,11 +147,15 @@ class Tracks:
 
     # --- JSON -----------------------------------------------------------------------------
     def to_json(self) -> str:
-        """JSON text with fps, channels, per-frame values, segments, method and params."""
+        """JSON text with fps, channels, per-frame times and values, segments, method and
+        params.  Floats are written in shortest round-trip form, so :meth:`from_json` gives
+        the same values bit for bit."""
         return json.dumps(
             {
+                "format": JSON_FORMAT,
                 "fps": fps_string(self.fps),
                 "channels": list(self.channels),
+                "times": self.times.tolist(),
                 "values": self.values.tolist(),
                 "segments": [s.as_dict() for s in self.segments],
                 "method": self.method,
@@ -154,3 +163,68 @@ class Tracks:
             },
             indent=1,
         )
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Tracks:
+        """Read a tracks JSON file written by :meth:`to_json`.
+
+        Raises LipstimError naming the file and the key for a malformed file.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise LipstimError(f"{path}: cannot read ({exc.strerror})") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise LipstimError(f"{path}: not valid JSON ({exc}); write it with to_json") from None
+        if not isinstance(data, dict) or data.get("format") != JSON_FORMAT:
+            raise LipstimError(f"{path}: key 'format' must be '{JSON_FORMAT}'")
+        for key, kind in (("fps", str), ("channels", list), ("values", list), ("segments", list)):
+            if not isinstance(data.get(key), kind):
+                raise LipstimError(f"{path}: key '{key}' missing or not a {kind.__name__}")
+        try:
+            fps = parse_fps(data["fps"])
+        except LipstimError as exc:
+            raise LipstimError(f"{path}: key 'fps': {exc}") from None
+        channels = tuple(str(c) for c in data["channels"])
+        try:
+            values = np.array(data["values"], dtype=np.float64).reshape(-1, len(channels))
+        except (TypeError, ValueError):
+            raise LipstimError(
+                f"{path}: key 'values' must be one list of {len(channels)} numbers per frame"
+            ) from None
+        if not len(values) or len(values) != len(data["values"]):
+            raise LipstimError(
+                f"{path}: key 'values' must be one list of {len(channels)} numbers per frame"
+            )
+        segments = [_segment_from_dict(path, i, s) for i, s in enumerate(data["segments"])]
+        try:
+            out = cls(
+                fps=fps,
+                channels=channels,
+                values=values,
+                segments=segments,
+                method=str(data.get("method", "")),
+                params=data.get("params", {}),
+            )
+        except LipstimError as exc:
+            raise LipstimError(f"{path}: {exc}") from None
+        if "times" in data and data["times"] != out.times.tolist():
+            raise LipstimError(f"{path}: key 'times' is not n / fps at {fps_string(fps)} fps")
+        return out
+
+
+def _segment_from_dict(path: Path, i: int, entry) -> Segment:
+    """A Segment from :meth:`Segment.as_dict` output (``"AA1"`` -> symbol AA, stress 1)."""
+    where = f"{path}: key 'segments[{i}]'"
+    if not isinstance(entry, dict) or not isinstance(entry.get("symbol"), str):
+        raise LipstimError(f"{where} must be an object with symbol, start, end")
+    label = entry["symbol"]
+    symbol, stress = (label[:-1], int(label[-1])) if label[-1:].isdigit() else (label, None)
+    try:
+        start, end = float(entry["start"]), float(entry["end"])
+    except (KeyError, TypeError, ValueError):
+        raise LipstimError(f"{where}: start and end must be numbers (seconds)") from None
+    if not 0.0 <= start < end:
+        raise LipstimError(f"{where}: needs 0 <= start < end, got {start!r}, {end!r}")
+    return Segment(symbol, start, end, stress, entry.get("word"))
