@@ -51,6 +51,10 @@ def events_of(tracks: Tracks) -> list[tuple[float, str]]:
 
 
 def write_textgrid(path: str | Path, tracks: Tracks) -> Path:
-    """Write ``tracks``' phones tier and events tier as a Praat TextGrid, atomically; the
-    grid ends with the last frame (``n_frames / fps``)."""
-    return write(path, tracks.segments, events_of(tracks), end=float(tracks.n_frames / tracks.fps))
+    """Write ``tracks``' phones tier and events tier as a Praat TextGrid, atomically.
+
+    The grid ends with the last frame, ``n_frames / fps`` taken to the microsecond as the
+    segment times are (unrounded, 30000/1001 fps would leave a sub-microsecond empty
+    interval after the last phone)."""
+    end = round(float(tracks.n_frames / tracks.fps), 6)
+    return write(path, tracks.segments, events_of(tracks), end=end)

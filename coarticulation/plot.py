@@ -7,14 +7,14 @@ software or date metadata, so the same tracks give the same bytes.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from coarticulation.tracks import Tracks
 from visemes.errors import LipstimError
 from visemes.segments import SILENCE
 
-# Panels: (title, unit, channel prefix test).  The jaw (degrees) is drawn apart from the
-# activations (0..1); any other channel goes with the activations.
+# The jaw (degrees) is drawn in its own panel; every other channel with the activations.
 JAW = "jaw_deg"
 
 
@@ -78,7 +78,7 @@ def plot_tracks(
     size: tuple[float, float] = (8.0, 5.0),
     dpi: int = 110,
 ) -> Path:
-    """Write a PNG of ``tracks``: curves over time, the phoneme tier underneath."""
+    """Write a PNG of ``tracks`` (atomically): curves over time, the phoneme tier under them."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -90,5 +90,10 @@ def plot_tracks(
     axes = list(axes) if n else [axes]
     title = title or f"{' '.join(s.label for s in tracks.segments)}  ({tracks.method})"
     draw_tracks(axes[:n], axes[n], tracks, channels, title)
-    fig.savefig(path, format="png", metadata={"Software": None})
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        fig.savefig(tmp, format="png", metadata={"Software": None})
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path

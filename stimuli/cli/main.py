@@ -127,17 +127,44 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "tracks",
         parents=[common],
-        help="write articulatory tracks (CSV)",
-        description="Compute the muscle and jaw tracks of an input and write them as CSV.",
-        epilog="example:\n  lipstim tracks a/b/a -o aba.tracks.csv --fps 30000/1001",
+        help="write articulatory tracks (CSV or JSON), measures and a plot",
+        description="Compute the muscle and jaw tracks of an input (context rules, then a "
+        "blending method) and write them as CSV (or JSON, by the -o suffix).  Optionally pose "
+        "the default face at every frame and write what it measures, plot the tracks over the "
+        "phonemes, and write a Praat TextGrid (phones and events tiers).",
+        epilog="examples:\n"
+        "  lipstim tracks a/b/a -o aba.tracks.csv --fps 30000/1001\n"
+        "  lipstim tracks a/k/u -o aku.csv --measures aku.measures.csv --plot aku.png\n"
+        "  lipstim tracks a/b/a -o aba.json --method cohen-massaro-1993 --rate 1.5\n"
+        "\nmethods: waters-parke (default; keyframes with Parke's cosine ease),\n"
+        "         cohen-massaro-1993 (dominance functions)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input")
-    p.add_argument("-o", "--output", required=True, type=Path)
-    p.add_argument("--fps", default="30")
-    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument("input", help="VCV shorthand (a/b/a) or ARPAbet ('AA1 B AA1')")
     p.add_argument(
-        "--method", default="waters-parke", help="blending method (default waters-parke)"
+        "-o",
+        "--output",
+        required=True,
+        type=Path,
+        help="tracks file: .csv (one row per frame) or .json",
+    )
+    p.add_argument(
+        "--measures",
+        type=Path,
+        help="also pose the default face per frame and write its measures (CSV): time, "
+        "phoneme, lip_aperture_mm, lip_width_mm, lip_protrusion_mm, jaw_deg, incisor_gap_mm",
+    )
+    p.add_argument("--plot", type=Path, help="also write a PNG of the tracks over the phonemes")
+    p.add_argument("--textgrid", type=Path, help="also write a Praat TextGrid (phones, events)")
+    p.add_argument(
+        "--method",
+        default="waters-parke",
+        help="blending method: waters-parke (default) or cohen-massaro-1993",
+    )
+    p.add_argument("--rules", default="rules", help="context rule table, by name or path (.toml)")
+    p.add_argument("--fps", default="30", help="frame rate, exact: 25, 30, 30000/1001 (default 30)")
+    p.add_argument(
+        "--rate", type=float, default=1.0, help="speaking rate factor, 0.25..4 (default 1.0)"
     )
 
     sub.add_parser(
@@ -251,12 +278,44 @@ def _tracks(args) -> int:
     from stimuli.encode.files import write_atomic
     from visemes.parse import segments_from_input
 
+    suffix = args.output.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        raise LipstimError(f"output '{args.output}' must end in .csv or .json")
+    for extra, ends in ((args.measures, ".csv"), (args.plot, ".png"), (args.textgrid, ".TextGrid")):
+        if extra is not None and extra.suffix.lower() != ends.lower():
+            raise LipstimError(f"'{extra}' must end in {ends} (e.g. out/aba{ends})")
     tracks = make_tracks(
-        segments_from_input(args.input, rate=args.rate), fps=args.fps, method=args.method
+        segments_from_input(args.input, rate=args.rate),
+        fps=args.fps,
+        method=args.method,
+        rules=args.rules,
     )
-    write_atomic(args.output, tracks.to_csv())
+    for path in (args.output, args.measures, args.plot, args.textgrid):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+    written = [args.output]
+    write_atomic(args.output, tracks.to_csv() if suffix == ".csv" else tracks.to_json() + "\n")
+    if args.measures is not None:
+        from stimuli.face.face import load_face
+        from stimuli.face.measures import measure_tracks, measures_csv
+
+        write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face())))
+        written.append(args.measures)
+    if args.plot is not None:
+        from coarticulation.plot import plot_tracks
+
+        plot_tracks(tracks, args.plot)
+        written.append(args.plot)
+    if args.textgrid is not None:
+        from coarticulation.events import write_textgrid
+
+        write_textgrid(args.textgrid, tracks)
+        written.append(args.textgrid)
     if not args.quiet:
-        print(f"wrote {args.output} ({tracks.n_frames} frames, {len(tracks.channels)} channels)")
+        print(
+            f"wrote {', '.join(map(str, written))} ({tracks.n_frames} frames, "
+            f"{len(tracks.channels)} channels, {tracks.method})"
+        )
     return 0
 
 

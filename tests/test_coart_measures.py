@@ -1,0 +1,75 @@
+"""Measurements on the deformed face, checked against hand-computed geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stimuli.face import measures as m
+
+
+def rotate_x(p, pivot, deg):
+    a = np.radians(deg)
+    rel = np.asarray(p) - pivot
+    return pivot + [
+        rel[0],
+        rel[1] * np.cos(a) - rel[2] * np.sin(a),
+        rel[1] * np.sin(a) + rel[2] * np.cos(a),
+    ]
+
+
+def test_rest_pose(face):
+    rest = face.pose({})
+    lm = face.landmarks
+    assert m.lip_aperture_mm(face, rest) == 0.0
+    assert m.min_lip_gap_mm(face, rest) == 0.0
+    assert m.lip_protrusion_mm(face, rest) == 0.0
+    assert m.jaw_deg(face, rest) == 0.0
+    corner_l = face.parts["skin"].vertices[int(lm["mouth_corner_l_index"])]
+    assert m.lip_width_mm(face, rest) == pytest.approx(2 * abs(corner_l[0]))
+    # At rest the lower incisor edge sits above the upper one (overbite): negative gap.
+    expect = lm["upper_incisor_edge"][1] - lm["lower_incisor_edge"][1]
+    assert m.incisor_gap_mm(face, rest) == pytest.approx(expect) and expect < 0
+
+
+@pytest.mark.parametrize("deg", [3.0, 10.0, 20.0])
+def test_jaw_angle_and_lower_incisor_follow_the_applied_rotation(face, deg):
+    posed = face.pose({"jaw_deg": deg})
+    assert m.jaw_deg(face, posed) == pytest.approx(deg, abs=1e-9)
+    pivot = 0.5 * (face.landmarks["condyle_l"] + face.landmarks["condyle_r"])
+    lower = rotate_x(face.landmarks["lower_incisor_edge"], pivot, deg)
+    assert np.allclose(m.lower_incisor_edge(face, posed), lower, atol=1e-9)
+    assert m.incisor_gap_mm(face, posed) == pytest.approx(
+        face.landmarks["upper_incisor_edge"][1] - lower[1]
+    )
+    assert m.lip_aperture_mm(face, posed) > 0.0
+
+
+def test_rounding_protrudes_and_narrows(face):
+    rounded = face.pose({"orbicularis_oris": 1.0})
+    rest = face.pose({})
+    assert m.lip_protrusion_mm(face, rounded) > 2.0
+    assert m.lip_width_mm(face, rounded) < m.lip_width_mm(face, rest)
+    # Protrusion is the mean z displacement of the two lip midpoints, by hand:
+    idx = [int(face.landmarks[k]) for k in ("upper_lip_outer_index", "lower_lip_outer_index")]
+    dz = rounded["skin"][idx, 2] - face.parts["skin"].vertices[idx, 2]
+    assert m.lip_protrusion_mm(face, rounded) == pytest.approx(dz.mean())
+
+
+def test_lip_to_incisor_and_tongue_tip_at_rest(face):
+    rest = face.pose({})
+    upper = face.landmarks["upper_incisor_edge"]
+    lower_lip = face.parts["skin"].vertices[face.landmarks["lower_lip_contour_index"]]
+    assert m.lip_to_incisor_mm(face, rest) == pytest.approx(
+        np.linalg.norm(lower_lip - upper, axis=1).min()
+    )
+    assert m.tongue_tip_mm(face, rest) < 0  # the tongue lies behind the teeth
+
+
+def test_segment_at_covers_every_time():
+    from visemes.parse import segments_from_input
+
+    segs = segments_from_input("a/b/a")
+    assert m.segment_at(segs, 0.0).symbol == "sil"
+    assert m.segment_at(segs, segs[2].start).symbol == "B"
+    assert m.segment_at(segs, segs[-1].end).symbol == "sil"
