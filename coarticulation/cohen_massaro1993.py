@@ -38,6 +38,7 @@ from visemes.datafiles import DataTable, load_table
 from visemes.inventory import load_inventory
 
 PARAMS = ("c", "silence_alpha", "table")
+CHUNK_ELEMENTS = 1 << 20  # segments x times evaluated at once
 CLASSES = ("vowel", "consonant", "silence")
 SIDES = ("anticipatory", "carryover")
 
@@ -123,19 +124,29 @@ def blend(plan: Plan, times: np.ndarray, fps: Fraction, **params) -> tuple[np.nd
     plan's channel order; ``used`` holds every parameter value applied.
     """
     p = load_params(dict(params), tuple(plan.groups))
-    c = p["c"]
     inventory = load_inventory()
     times = np.asarray(times, dtype=np.float64)
-    centres = np.array([s.segment.midpoint for s in plan.shapes])
-    tau = times[None, :] - centres[:, None]  # (segments, times)
-    before = tau < 0.0
-    power = np.abs(tau) ** c
     classes = [
         "silence"
         if s.is_silence
         else ("vowel" if inventory[s.segment.symbol].is_vowel else "consonant")
         for s in plan.shapes
     ]
+    names = plan.channel_names
+    values = np.empty((len(times), len(names)))
+    # Every segment contributes at every instant (exactly as published); the times are taken
+    # in chunks so memory stays bounded for long utterances.
+    step = max(1, CHUNK_ELEMENTS // max(1, len(plan.shapes)))
+    for lo in range(0, len(times), step):
+        values[lo : lo + step] = _blend_chunk(plan, classes, times[lo : lo + step], p)
+    return values, p
+
+
+def _blend_chunk(plan: Plan, classes: list[str], times: np.ndarray, p: dict) -> np.ndarray:
+    centres = np.array([s.segment.midpoint for s in plan.shapes])
+    tau = times[None, :] - centres[:, None]  # (segments, times)
+    before = tau < 0.0
+    power = np.abs(tau) ** p["c"]
     silence = np.array([k == "silence" for k in classes])
     names = plan.channel_names
     values = np.empty((len(times), len(names)))
@@ -152,4 +163,4 @@ def blend(plan: Plan, times: np.ndarray, fps: Fraction, **params) -> tuple[np.nd
         w = np.exp(log_d - log_d.max(axis=0, keepdims=True))
         target = np.array([s.values[name] for s in plan.shapes])
         values[:, j] = (w * target[:, None]).sum(axis=0) / w.sum(axis=0)
-    return values, p
+    return values

@@ -211,3 +211,15 @@ def test_cli_help_lists_every_method(capsys):
         assert name in out
     for option in ("--measures", "--plot", "--method", "--fps", "--rate", "--textgrid"):
         assert option in out
+
+
+def test_importing_the_modules_loads_no_matplotlib_or_praatio():
+    from conftest import run_python
+
+    proc = run_python(
+        "import sys, coarticulation.plot, coarticulation.events, coarticulation.blending\n"
+        "import stimuli.face.measures\n"
+        "print([m for m in ('matplotlib', 'praatio') if m in sys.modules])"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

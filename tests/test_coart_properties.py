@@ -82,3 +82,13 @@ def test_posed_lips_never_interpenetrate(face, symbols, r, name):
     tracks = make_tracks(segments(symbols, r), fps="30", method=name)
     gaps = [m.min_lip_gap_mm(face, face.pose(tracks.frame(n))) for n in range(tracks.n_frames)]
     assert min(gaps) >= 0.0
+
+
+def test_cohen_massaro_chunking_is_exact(monkeypatch):
+    from coarticulation import cohen_massaro1993
+
+    segs = segments(("AA", "B", "IY", "K", "UW", "S", "AA"), 1.0)
+    whole = make_tracks(segs, fps="100", method="cohen-massaro-1993")
+    monkeypatch.setattr(cohen_massaro1993, "CHUNK_ELEMENTS", 50)
+    chunked = make_tracks(segs, fps="100", method="cohen-massaro-1993")
+    assert np.array_equal(whole.values, chunked.values)
