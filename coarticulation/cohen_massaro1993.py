@@ -12,9 +12,10 @@ and a channel's value is the dominance-weighted mean of the segments' targets,
 
 The targets T_s and the table dominances d_s come from the context parser
 (:mod:`coarticulation.context`), so both blending methods start from the same mouth shapes.
-The magnitude is α_s = d_s ** alpha_exponent (per channel group; a large exponent separates
-strongly from weakly specified segments) and α = ``silence_alpha`` for silence.  θ (s^-c)
-and the exponent are per channel group, from ``coarticulation/data/cohen-massaro-1993.toml``.
+The magnitude is the odds α_s = d_s / (1 − d_s), capped at the group's ``alpha_max`` (so
+d = 1, "always reaches its own target", gets the cap and d = 0 has no influence), and
+α = ``silence_alpha`` for silence.  θ (s^-c) is given per channel group and per class of
+segment (vowel, consonant, silence) in ``coarticulation/data/cohen-massaro-1993.toml``.
 
 Undershoot at fast rates is built in: segment centres come closer, the neighbours'
 dominances overlap more and no target is fully reached.  With c > 1 every D_s has zero slope
