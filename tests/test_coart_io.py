@@ -44,7 +44,7 @@ def test_json_errors_name_file_and_key(tmp_path, aba):
     for key, value, message in [
         ("format", "other", "key 'format' must be 'lipstim-tracks/1'"),
         ("fps", "fast", "key 'fps': frame rate 'fast' is not a number"),
-        ("values", [[0.0]], "key 'values' must be one list of 6 numbers per frame"),
+        ("values", [[0.0]], f"key 'values' must be one list of {len(aba.channels)} numbers"),
         ("times", [0.0], "key 'times' is not n / fps"),
         (
             "segments",
@@ -67,7 +67,7 @@ def test_every_parameter_used_is_recorded(aba):
     assert [t["symbol"] for t in p["segment_targets"]] == [s.label for s in aba.segments]
     if aba.method == "cohen-massaro-1993":
         assert p["c"] == 2.0
-        assert set(p["groups"]) == {"default", "jaw", "lips"}
+        assert {"default", "jaw", "lips"} <= set(p["groups"])
         assert set(p["groups"]["jaw"]["vowel"]) == {"anticipatory", "carryover"}
     else:
         assert {"weak_threshold", "hold_threshold", "full_reach_s"} <= set(p)

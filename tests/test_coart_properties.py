@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coarticulation.blending import make_tracks, methods
+from coarticulation.rules import load_rules
 from stimuli.face import measures as m
 from visemes.durations import time_phonemes
 from visemes.inventory import load_inventory
@@ -17,7 +18,7 @@ from visemes.targets import load_targets
 INVENTORY = load_inventory()
 VOWELS = sorted(s for s, p in INVENTORY.items() if p.is_vowel)
 CONSONANTS = sorted(s for s, p in INVENTORY.items() if not p.is_vowel and s != "sil")
-CHANNELS = {c.name: c for c in load_targets().channels}
+CHANNELS = {c.name: c for c in load_rules("rules", load_targets()).channels}
 
 vowel = st.sampled_from(VOWELS)
 consonant = st.sampled_from(CONSONANTS)

@@ -98,7 +98,7 @@ def test_jaw_follows_vowel_height_and_sibilants_keep_theirs(targets, rules):
 
 def test_labiodentals_are_not_blended_away(targets, rules):
     f = shape_of("u/f/u", "F", targets, rules)
-    assert f.values == dict(targets["F"].values)
+    assert {c: f.values[c] for c in targets.channel_names} == dict(targets["F"].values)
     assert f.dominance["orbicularis_oris"] == 1.0 and f.dominance["jaw_deg"] == 1.0
 
 
@@ -106,7 +106,8 @@ def test_vowels_and_silence_keep_their_own_targets(targets, rules):
     plan = parse_context(segments_from_input("a/k/u"), targets, rules)
     for s in plan.shapes:
         if s.segment.symbol in ("sil", "AA", "UW"):
-            assert s.values == dict(targets[s.segment.symbol].values)
+            own = dict(targets[s.segment.symbol].values)
+            assert {c: s.values[c] for c in own} == own
             assert s.rules == ()
 
 
