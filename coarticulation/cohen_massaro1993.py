@@ -19,9 +19,8 @@ segment (vowel, consonant, silence) in ``coarticulation/data/cohen-massaro-1993.
 
 Undershoot at fast rates is built in: segment centres come closer, the neighbours'
 dominances overlap more and no target is fully reached.  With c > 1 every D_s has zero slope
-at its centre, so F is C1-continuous; c = 1 (used in some of Cohen & Massaro's examples)
-leaves a corner at every segment centre.  F is a convex combination of targets, so it stays
-inside their range.
+at its centre, so F is C1-continuous; c = 1 leaves a corner (a jump in slope) at every
+segment centre.  F is a convex combination of targets, so it stays inside their range.
 
 Reference: Cohen M. M., Massaro D. W. (1993) Modeling coarticulation in synthetic visual
 speech.  In Thalmann N. M., Thalmann D. (eds) Models and Techniques in Computer Animation,
