@@ -129,29 +129,29 @@ def test_extra_channels_come_from_the_rule_table(tmp_path, targets):
     p = write(
         tmp_path,
         """
-        [channels.lip_closure]
+        [channels.lip_funnel]
         neutral = 0.0
         min = 0.0
         max = 1.0
         unit = "activation"
-        group = "closure"
+        group = "funnel"
         dominance = 0.5
 
         [[rules]]
-        name = "bilabials-close-the-lips"
-        why = "A bilabial brings the inner lips together whatever the jaw does."
-        group = "closure"
+        name = "bilabials-funnel"
+        why = "A test-only channel: a bilabial sets it."
+        group = "funnel"
         when.cur = { place = "bilabial", kind = ["stop", "nasal"] }
-        set = { lip_closure = 1.0 }
+        set = { lip_funnel = 1.0 }
         dominance = 1.0
         """,
     )
     rules = load_rules(p, targets)
-    assert rules.channel_names == (*targets.channel_names, "lip_closure")
+    assert rules.channel_names == (*targets.channel_names, "lip_funnel")
     tracks = make_tracks(segments_from_input("a/b/a"), fps="100", rules=rules)
-    assert tracks.channels[-1] == "lip_closure"
+    assert tracks.channels[-1] == "lip_funnel"
     b = next(s for s in tracks.segments if s.symbol == "B")
-    closure = tracks.channel("lip_closure")
+    closure = tracks.channel("lip_funnel")
     inside = (tracks.times >= b.start) & (tracks.times <= b.end)
     assert (closure[inside] == 1.0).all()
     assert closure[0] == 0.0 and closure[-1] == 0.0
