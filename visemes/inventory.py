@@ -43,6 +43,9 @@ class Phoneme:
         Lip rounding for vowels.
     shorthand : str or None
         Its letters in the VCV shorthand (``"b"``, ``"th"``), if any.
+    ipa_unstressed : str or None
+        The IPA of the unstressed (stress 0) vowel where it differs from ``ipa``
+        (``ə`` for AH0, ``ɚ`` for ER0).
     """
 
     symbol: str
@@ -53,6 +56,7 @@ class Phoneme:
     height: str | None = None
     rounded: bool = False
     shorthand: str | None = None
+    ipa_unstressed: str | None = None
 
     @property
     def is_vowel(self) -> bool:
@@ -76,6 +80,9 @@ def load_inventory(name_or_path: str | Path = "phonemes") -> dict[str, Phoneme]:
         for key in ("ipa", "place"):
             if not isinstance(entry.get(key), str):
                 raise table.error(f"{symbol}.{key}", "missing or not a string")
+        unstressed = entry.get("ipa_unstressed")
+        if unstressed is not None and not isinstance(unstressed, str):
+            raise table.error(f"{symbol}.ipa_unstressed", "must be a string")
         out[symbol] = Phoneme(
             symbol=symbol,
             ipa=entry["ipa"],
@@ -85,5 +92,6 @@ def load_inventory(name_or_path: str | Path = "phonemes") -> dict[str, Phoneme]:
             height=entry.get("height"),
             rounded=bool(entry.get("rounded", False)),
             shorthand=entry.get("shorthand"),
+            ipa_unstressed=unstressed,
         )
     return out

@@ -1,10 +1,43 @@
-"""The timed phoneme segment: the one type every timing source produces."""
+"""Phonemes before and after timing: :class:`Phone` (what is said) and :class:`Segment` (when).
+
+Every input notation (shorthand, ARPAbet, IPA, text) becomes a list of :class:`Phone`; every
+timing source (the default duration model, a TextGrid, espeak-ng, a segment list) produces a
+list of :class:`Segment`.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 SILENCE = "sil"
+PAUSE_KINDS = ("short", "long")
+
+
+@dataclass(frozen=True)
+class Phone:
+    """One phoneme (or pause) to be said, before it has times.
+
+    Attributes
+    ----------
+    symbol : str
+        ARPAbet symbol without stress digit, or ``"sil"`` for a pause.
+    stress : int or None
+        0, 1 or 2 for vowels (None: not known), None for consonants and pauses.
+    word : str or None
+        The word it belongs to, as the user wrote it.
+    pause : str or None
+        For a pause (``symbol == "sil"``): ``"short"`` (after , ; :) or ``"long"``
+        (after . ! ?); its duration is data (``durations.toml``, table ``[pause]``).
+    word_index : int or None
+        Which word of the text (0, 1, ...) it belongs to; None if not from text.  Two words
+        spelled the same are told apart by it.
+    """
+
+    symbol: str
+    stress: int | None = None
+    word: str | None = None
+    pause: str | None = None
+    word_index: int | None = None
 
 
 @dataclass(frozen=True)
