@@ -46,22 +46,22 @@ def arpabet_token(token: str, where: str = "") -> tuple[str, int | None]:
     """One ARPAbet token (``"IY1"``, ``"b"``) -> ``(symbol, stress)``.
 
     A vowel without a digit gets stress None (unknown); a consonant with a digit is an error.
-    ``where`` prefixes the error message (e.g. ``"'AA1 QQ' position 2"``).
+    ``where`` follows the token in error messages (e.g. ``" (position 2 of 'AA1 QQ')"``).
     """
     inventory = load_inventory()
     symbol, stress = token.strip().upper(), None
     if symbol[-1:].isdigit():
         symbol, stress = symbol[:-1], int(symbol[-1])
         if stress not in (0, 1, 2):
-            raise LipstimError(f"{where}'{token}': stress digit must be 0, 1 or 2")
+            raise LipstimError(f"'{token}'{where}: stress digit must be 0, 1 or 2")
     if symbol not in inventory or symbol == SILENCE:
         raise LipstimError(
-            f"{where}'{token}' is not an ARPAbet phoneme; "
+            f"'{token}'{where} is not an ARPAbet phoneme; "
             f"valid: {', '.join(s for s in inventory if s != SILENCE)}"
         )
     if not inventory[symbol].is_vowel:
         if stress is not None:
-            raise LipstimError(f"{where}'{token}': only vowels carry a stress digit")
+            raise LipstimError(f"'{token}'{where}: only vowels carry a stress digit")
         return symbol, None
     return symbol, stress
 
@@ -83,7 +83,7 @@ def parse_arpabet(text: str) -> Phonemes:
     """
     out = []
     for pos, tok in enumerate(text.split(), start=1):
-        symbol, stress = arpabet_token(tok, where=f"position {pos} of '{text}': ")
+        symbol, stress = arpabet_token(tok, where=f" (position {pos} of '{text}')")
         if stress is None and load_inventory()[symbol].is_vowel:
             stress = 1
         out.append((symbol, stress))
@@ -257,7 +257,7 @@ def to_ipa(phonemes: str | Sequence[tuple[str, int | None]]) -> str:
     """
     if isinstance(phonemes, str):
         phonemes = [
-            arpabet_token(t, f"position {k} of '{phonemes}': ")
+            arpabet_token(t, f" (position {k} of '{phonemes}')")
             for k, t in enumerate(phonemes.split(), start=1)
         ]
     parts: list[str] = []

@@ -3,6 +3,15 @@
 The table is data (``visemes/data/targets.toml``, or a user's file by path).  Channels are
 rig-independent: muscle activations by standard name (``zygomatic_major_l``) and the jaw
 angle in degrees, so the same targets drive any rigged face.
+
+A user's table may start with ``extends = "targets"`` (a shipped table by name, or a path,
+relative to the user's file): it then holds only what it changes.  A phoneme's keys replace
+the same keys of the base table (``dominance`` group by group); channels and groups it names
+replace or add to the base's; everything else is inherited::
+
+    extends = "targets"
+    [AA]
+    jaw_deg = 18.0        # AA keeps its risorius and dominance from the shipped table
 """
 
 from __future__ import annotations
@@ -90,13 +99,51 @@ def _read_channels(table: DataTable) -> dict[str, Channel]:
     return channels
 
 
+def _resolve_base(table: DataTable, name_or_path: str | Path) -> str | Path:
+    base = table.data["extends"]
+    if not isinstance(base, str) or not base:
+        raise table.error("extends", "must name a shipped table or a path to a .toml file")
+    if "/" in base or base.endswith(".toml"):
+        here = Path(str(name_or_path))
+        return (here.parent / base) if here.is_file() else Path(base)
+    return base
+
+
+def _merged(table: DataTable, name_or_path, seen: tuple) -> DataTable:
+    """The table with its ``extends`` base merged in (module docstring)."""
+    if "extends" not in table.data:
+        return table
+    base_name = _resolve_base(table, name_or_path)
+    key = str(Path(base_name).resolve()) if isinstance(base_name, Path) else base_name
+    if key in seen:
+        raise table.error("extends", f"'{table.data['extends']}' extends itself (a cycle)")
+    load_targets(base_name)  # the base must be valid on its own; its errors cite its file
+    base = _merged(load_table("visemes", base_name), base_name, (*seen, key))
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.data.items()}
+    for name, value in table.data.items():
+        if name == "extends":
+            continue
+        if name in ("channels", "groups", "meta") and isinstance(value, dict):
+            data[name] = {**data.get(name, {}), **value}
+        elif isinstance(value, dict) and isinstance(data.get(name), dict):
+            entry = {**data[name], **value}
+            if isinstance(value.get("dominance"), dict):
+                entry["dominance"] = {**data[name].get("dominance", {}), **value["dominance"]}
+            data[name] = entry
+        else:
+            data[name] = value
+    if "name" not in table.data.get("meta", {}):
+        data["meta"] = {**data.get("meta", {}), "name": Path(str(name_or_path)).stem}
+    return DataTable(data, table.origin)
+
+
 def load_targets(name_or_path: str | Path = "targets") -> TargetTable:
-    """Load and validate a target table.
+    """Load and validate a target table (by shipped name or path; ``extends`` allowed).
 
     Raises LipstimError (file and key) when a phoneme of the inventory has no target, a key
     names an unknown channel or group, or a value is outside its channel's range.
     """
-    table = load_table("visemes", name_or_path)
+    table = _merged(load_table("visemes", name_or_path), name_or_path, ())
     channels = _read_channels(table)
     groups: dict[str, tuple[str, ...]] = {}
     for group, members in table.section("groups").items():
@@ -111,7 +158,7 @@ def load_targets(name_or_path: str | Path = "targets") -> TargetTable:
         raise table.error("groups", f"channels in no group: {', '.join(missing)}")
 
     inventory = load_inventory()
-    reserved = {"meta", "channels", "groups"}
+    reserved = {"meta", "channels", "groups", "extends"}
     missing = [s for s in inventory if s not in table.data]
     if missing:
         raise table.error(missing[0], f"no target for phoneme(s) {', '.join(missing)}")

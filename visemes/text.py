@@ -185,6 +185,8 @@ def _unknown_word_message(word: str, where: str) -> str:
     from visemes.shorthand import parse_shorthand
 
     try:
+        if word[:1].lower() not in "aeiou" or word[-1:].lower() not in "aeiou":
+            raise LipstimError("not vowel-consonant-vowel")
         letters = {p.symbol: p.shorthand for p in load_inventory().values() if p.shorthand}
         spelled = "/".join(letters[sym] for sym, _ in parse_shorthand(word.lower()))
         hint = f"; for the VCV shorthand write it with slashes ({spelled})"

@@ -1,11 +1,15 @@
-"""Praat TextGrids, the one module that uses praatio."""
+"""Praat TextGrids, the one module that uses praatio: writing the phones and events tiers of a
+stimulus, and reading forced-aligner output (long or short format, UTF-8 or UTF-16) into
+segments.  Reading checks the file first with :mod:`visemes.textgrid_scan`, which knows the
+lines, so every error names the file and the line."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-from visemes.segments import Segment
+from visemes.errors import LipstimError
+from visemes.segments import SILENCE, Segment
 
 
 def write_textgrid(
@@ -34,3 +38,191 @@ def write_textgrid(
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def read_textgrid(
+    path: str | Path,
+    tier: str | None = None,
+    word_tier: str | None = None,
+    spn: str = "error",
+) -> list[Segment]:
+    """Timed segments from a Praat TextGrid (e.g. from the Montreal Forced Aligner).
+
+    Parameters
+    ----------
+    path : str or Path
+        Long or short text format, UTF-8 or UTF-16 (with or without BOM).
+    tier : str, optional
+        The phone tier's name.  Default: ``phones`` (or ``phone``, any case), else the one tier
+        named ``SPEAKER - phones`` (MFA with several speakers).
+    word_tier : str, optional
+        The word tier's name.  Default: ``words``/``word`` or the matching ``SPEAKER - words``;
+        without one, segments have no word.
+    spn : str
+        What to do with ``spn`` (spoken noise, MFA's label for a word it could not align):
+        ``"error"`` (default; the alignment has a hole) or ``"silence"`` (read it as ``sil``).
+
+    Returns
+    -------
+    list of Segment
+        Contiguous from 0 to the tier's end (seconds, as written in the file).  Empty
+        intervals, ``sil``, ``sp`` (see :mod:`visemes.labels`) and gaps are ``sil``; adjacent
+        silences are merged.  A label of several phonemes (``n̩`` = AH0 N) is split into equal
+        parts.  Labels may be ARPAbet (stress digits kept) or IPA (stress None).
+
+    Raises
+    ------
+    LipstimError
+        One line naming the file and line: malformed file, unknown tier, overlapping or
+        reversed intervals, unknown phone label, ``spn`` under ``spn="error"``.
+    """
+    from praatio.utilities import textgrid_io
+
+    from visemes.labels import SPN_POLICIES, LabelReader, is_noise_label, is_silence_label
+    from visemes.textgrid_scan import decode_textgrid, scan_textgrid
+
+    if spn not in SPN_POLICIES:
+        raise LipstimError(f"unknown --spn '{spn}'; valid: {', '.join(SPN_POLICIES)}")
+    path = Path(path)
+    origin = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
+    text = decode_textgrid(raw, origin)
+    grid = scan_textgrid(text, origin)
+    try:
+        parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
+    except Exception as exc:  # praatio raises bare exceptions (AttributeError, ValueError ...)
+        raise LipstimError(
+            f"{origin}: praatio cannot read this layout ({type(exc).__name__}); re-save it from "
+            "Praat with 'Save as text file...'"
+        ) from None
+    phones = _choose_tier(grid, tier, "phones", origin, required=True)
+    words = _choose_tier(
+        grid, word_tier, "words", origin, required=word_tier is not None, like=phones
+    )
+    p_entries = _praatio_entries(parsed, phones, origin)
+    w_entries = _praatio_entries(parsed, words, origin) if words else []
+    for t in (phones, words):
+        if t is not None and t.cls != "IntervalTier":
+            raise LipstimError(
+                f"{origin}, line {t.line}: tier '{t.name}' is a point tier; phones and words "
+                "must be interval tiers"
+            )
+    reader = LabelReader(label for _, _, label, _ in p_entries)
+    segments: list[Segment] = []
+
+    def add(symbol, start, end, stress=None, word=None):
+        if symbol == SILENCE and segments and segments[-1].symbol == SILENCE:
+            segments[-1] = Segment(SILENCE, segments[-1].start, end)
+        else:
+            segments.append(Segment(symbol, start, end, stress, word))
+
+    t = 0.0
+    for k, (start, end, label, line) in enumerate(p_entries, start=1):
+        where = f"{origin}, line {line}"
+        if end <= start:
+            raise LipstimError(
+                f"{where}: interval {k} of tier '{phones.name}' ends ({end:g} s) at or before "
+                f"it starts ({start:g} s)"
+            )
+        if start < t - 1e-9:
+            raise LipstimError(
+                f"{where}: interval {k} of tier '{phones.name}' starts at {start:g} s, before "
+                f"the previous one ends ({t:g} s); intervals must not overlap"
+            )
+        if start > t + 1e-9:
+            add(SILENCE, t, start)
+        word = _word_at(w_entries, 0.5 * (start + end))
+        if is_noise_label(label):
+            if spn == "error":
+                said = f" '{word}'" if word else ""
+                raise LipstimError(
+                    f"{where}: interval {k} of tier '{phones.name}' is 'spn' (spoken noise: the "
+                    f"aligner had no pronunciation for the word{said}); add the word to the "
+                    "aligner's dictionary and re-align, or pass --spn silence to read it as "
+                    "silence"
+                )
+            add(SILENCE, start, end)
+        elif is_silence_label(label):
+            add(SILENCE, start, end)
+        else:
+            parts = reader.read(label, f"{where}, tier '{phones.name}'")
+            n = len(parts)
+            for j, (symbol, stress) in enumerate(parts):
+                a = start + (end - start) * j / n
+                b = end if j == n - 1 else start + (end - start) * (j + 1) / n
+                add(symbol, a, b, stress, word)
+        t = end
+    if phones.xmax > t + 1e-9:
+        add(SILENCE, t, phones.xmax)
+    if not segments:
+        raise LipstimError(f"{origin}: tier '{phones.name}' has no intervals")
+    return segments
+
+
+def _choose_tier(grid, name, default, origin, required, like=None):
+    """The tier called ``name``, or the default one (``phones``/``words``)."""
+    names = [t.name for t in grid.tiers]
+    if name is not None:
+        for t in grid.tiers:
+            if t.name == name:
+                return t
+        raise LipstimError(
+            f"{origin}: no tier named '{name}'; its tiers are: {', '.join(names) or 'none'}"
+        )
+    singular = default[:-1]
+    for t in grid.tiers:
+        if t.name.strip().lower() in (default, singular):
+            return t
+    suffixed = [t for t in grid.tiers if t.name.lower().endswith(f" - {default}")]
+    if like is not None:
+        prefix = like.name[: -len("phones")] if like.name.lower().endswith("phones") else None
+        suffixed = [t for t in suffixed if prefix is None or t.name.startswith(prefix)]
+    if len(suffixed) == 1:
+        return suffixed[0]
+    if not required:
+        return None
+    option = "--tier" if default == "phones" else "--word-tier"
+    raise LipstimError(
+        f"{origin}: no '{default}' tier; its tiers are: {', '.join(names) or 'none'}; "
+        f"name the {singular} tier with {option} NAME"
+    )
+
+
+def _praatio_entries(parsed, tier, origin):
+    """The tier's intervals as praatio read them, checked against the scan (same count, same
+    times and labels), with the scan's line numbers."""
+    matches = [t for t in parsed["tiers"] if t["name"] == tier.name]
+    entries = matches[0]["entries"] if matches else None
+    if entries is None or len(entries) != len(tier.entries):
+        raise LipstimError(
+            f"{origin}, line {tier.line}: praatio reads tier '{tier.name}' differently from the "
+            "file's layout; re-save it from Praat with 'Save as text file...'"
+        )
+    out = []
+    for entry, (start, end, label, line) in zip(entries, tier.entries, strict=True):
+        try:
+            p_start, p_end, p_label = float(entry[0]), float(entry[1]), entry[2]
+        except (TypeError, ValueError):
+            p_start, p_end, p_label = None, None, None
+        if p_start != start or p_end != end or p_label.strip() != label.strip():
+            raise LipstimError(
+                f"{origin}, line {line}: praatio reads this interval of tier '{tier.name}' as "
+                f"{entry!r}; re-save the file from Praat with 'Save as text file...'"
+            )
+        out.append((p_start, p_end, p_label, line))
+    return out
+
+
+def _word_at(entries, t):
+    """The label of the non-silent word interval containing time ``t``."""
+    from visemes.labels import is_noise_label, is_silence_label
+
+    for start, end, label, _ in entries:
+        if start <= t < end:
+            if is_silence_label(label) or is_noise_label(label):
+                return None
+            return label.strip()
+    return None

@@ -116,13 +116,55 @@ def build_parser() -> argparse.ArgumentParser:
         "phonemes",
         parents=[common],
         help="print timed phonemes",
-        description="Print the timed phoneme segments of an input.",
-        epilog="example:\n  lipstim phonemes a/b/a --json",
+        description="Print the timed phoneme segments of an input: VCV shorthand, ARPAbet, "
+        "IPA or English text (timed by the default model or by espeak-ng), a forced "
+        "aligner's TextGrid, or a segment list.  See docs/inputs.md.",
+        epilog=PHONEMES_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input")
-    p.add_argument("--json", action="store_true", help="print JSON objects with symbol, start, end")
-    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument(
+        "input", nargs="?", help="a/b/a, 'AA1 B AA1', 'ˈspiːtʃ' or text (omit with --textgrid)"
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print JSON objects with symbol, start, end, word"
+    )
+    p.add_argument("--rate", type=float, default=1.0, help="speaking rate factor (default 1.0)")
+    p.add_argument("--ipa", action="store_true", help="symbols in IPA instead of ARPAbet")
+    p.add_argument(
+        "--notation",
+        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
+        default="auto",
+        help="how to read INPUT (default: auto, see docs/inputs.md)",
+    )
+    p.add_argument(
+        "--g2p",
+        choices=("cmudict", "espeak"),
+        default="cmudict",
+        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
+    )
+    p.add_argument(
+        "--timing",
+        choices=("default", "espeak"),
+        default="default",
+        help="default duration model, or espeak-ng's own timing (with audio)",
+    )
+    p.add_argument("--voice", default="en-us", help="espeak-ng voice (en-us; MBROLA: mb-us1)")
+    p.add_argument("--audio", type=Path, help="with --timing espeak: write the speech as WAV")
+    p.add_argument("--textgrid", type=Path, help="read the timing from a Praat TextGrid")
+    p.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
+    p.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
+    p.add_argument(
+        "--spn",
+        choices=("error", "silence"),
+        default=None,
+        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
+    )
+    p.add_argument("--segments", type=Path, help="read the timing from a CSV or JSON list")
+    p.add_argument(
+        "--visemes",
+        choices=("mpeg4", "preston-blair", "rhubarb"),
+        help="print visemes of this inventory instead of phonemes",
+    )
 
     p = sub.add_parser(
         "tracks",
@@ -234,15 +276,80 @@ def _demo(args) -> int:
     return 0
 
 
-def _phonemes(args) -> int:
-    from visemes.parse import segments_from_input
+PHONEMES_EPILOG = """\
+examples:
+  lipstim phonemes a/b/a --json                 VCV shorthand (also: aba)
+  lipstim phonemes "S P IY1 CH" --ipa           ARPAbet in, IPA out
+  lipstim phonemes "ˈspiːtʃ"                     IPA
+  lipstim phonemes "Don't read(2) 42 words."    text through CMUdict (alternative 2 of read)
+  lipstim phonemes "lipreading{L IH1 P R IY2 D IH0 NG} works"
+  lipstim phonemes "hello world" --g2p espeak --timing espeak --audio hello.wav
+  lipstim phonemes --textgrid aligned.TextGrid --tier phones --json
+  lipstim phonemes --segments timing.csv        rows: symbol,start,end[,word]
+  lipstim phonemes a/b/a --visemes rhubarb
+"""
 
-    segments = segments_from_input(args.input, rate=args.rate)
+
+def _phonemes(args) -> int:
+    from visemes.parse import timed_segments
+
+    for flag, value in (
+        ("--tier", args.tier),
+        ("--word-tier", args.word_tier),
+        ("--spn", args.spn),
+    ):
+        if value is not None and args.textgrid is None:
+            raise LipstimError(f"{flag} applies to --textgrid FILE only")
+    if args.audio is not None and args.timing != "espeak":
+        raise LipstimError("--audio needs --timing espeak (the other timings make no audio)")
+    timed = timed_segments(
+        args.input,
+        rate=args.rate,
+        g2p=args.g2p,
+        notation=args.notation,
+        timing=args.timing,
+        voice=args.voice,
+        textgrid=args.textgrid,
+        tier=args.tier,
+        word_tier=args.word_tier,
+        spn=args.spn or "error",
+        segments_file=args.segments,
+    )
+    if args.audio is not None:
+        from visemes.espeak import write_wav
+
+        write_wav(args.audio, timed.audio, timed.sample_rate)
+    if args.visemes:
+        from visemes.viseme_sets import to_visemes
+
+        visemes = to_visemes(timed.segments, args.visemes)
+        if args.json:
+            print(json.dumps([v.as_dict() for v in visemes], indent=1, ensure_ascii=False))
+        else:
+            for v in visemes:
+                print(f"{v.viseme:<5} {v.start:9.6f} {v.end:9.6f}  {' '.join(v.symbols)}")
+        return 0
+    rows = []
+    for s in timed.segments:
+        row = s.as_dict()
+        if args.ipa:
+            from visemes.notation import ipa_symbol
+
+            row["symbol"] = ipa_symbol(s.symbol, s.stress)
+        rows.append(row)
     if args.json:
-        print(json.dumps([s.as_dict() for s in segments], indent=1))
+        print(json.dumps(rows, indent=1, ensure_ascii=False))
     else:
-        for s in segments:
-            print(f"{s.label:<5} {s.start:9.6f} {s.end:9.6f}")
+        for r in rows:
+            print(
+                f"{r['symbol']:<5} {r['start']:9.6f} {r['end']:9.6f}  {r.get('word', '')}".rstrip()
+            )
+    if args.audio is not None and not args.quiet:
+        print(
+            f"wrote {args.audio} ({len(timed.audio) / timed.sample_rate:.3f} s at "
+            f"{timed.sample_rate} Hz)",
+            file=sys.stderr,
+        )
     return 0
 
 
