@@ -1,10 +1,11 @@
 """Phone labels written by forced aligners and by hand (TextGrid intervals, segment lists).
 
-A file's labels are read in one notation, decided once per file: **ARPAbet** if every
-non-silence label is made of ARPAbet symbols (any case, stress digits optional: ``AA1``,
-``aa``, ``B``), otherwise **IPA** (the Montreal Forced Aligner's ``english_mfa`` labels such as
-``tʃ``, ``ɑː``, ``aj``, ``ɾ``).  Deciding per file keeps ``b`` and ``d`` from being read one way
-in one row and another way in the next.
+A file's labels are read in one notation, decided once per file: **ARPAbet** if any label has
+an ASCII capital or digit (IPA has neither: ``AA1``, ``B``, and ``QQ1`` is then reported as a
+bad ARPAbet symbol) or if every label is an ARPAbet symbol in lower case (``aa1``, ``b``);
+otherwise **IPA** (the Montreal Forced Aligner's ``english_mfa`` labels such as ``tʃ``, ``ɑː``,
+``aj``, ``ɾ``, and lower-case ASCII such as ``a``).  Deciding per file keeps ``b`` and ``d``
+from being read one way in one row and another way in the next.
 
 Silence: an empty label and ``sil``, ``sp``, ``pau``, ``<sil>``, ``<p:>``, ``#``, ``_`` (any
 case) are silence.  ``spn`` (MFA's "spoken noise": a word the aligner could not pronounce)
@@ -48,11 +49,12 @@ class LabelReader:
         speech = [
             lab.strip() for lab in labels if not is_silence_label(lab) and not is_noise_label(lab)
         ]
-        self.notation = (
-            "arpabet"
-            if all(all(is_arpabet_token(t) for t in lab.split()) for lab in speech)
-            else "ipa"
-        )
+        if any(any(c.isascii() and (c.isupper() or c.isdigit()) for c in lab) for lab in speech):
+            self.notation = "arpabet"  # IPA has no capitals or digits
+        elif all(all(is_arpabet_token(t) for t in lab.split()) for lab in speech):
+            self.notation = "arpabet"
+        else:
+            self.notation = "ipa"
 
     def read(self, label: str, where: str) -> Phonemes:
         """``label`` -> ``[(symbol, stress), ...]``; silence gives ``[("sil", None)]``.
@@ -65,5 +67,8 @@ class LabelReader:
         if is_noise_label(text):
             raise LipstimError(f"{where}: 'spn' must be handled by the caller")
         if self.notation == "arpabet":
-            return [arpabet_token(t, where=f" ({where})") for t in text.split()]
+            try:
+                return [arpabet_token(t) for t in text.split()]
+            except LipstimError as exc:
+                raise LipstimError(f"{where}: label '{text}': {exc}") from None
         return from_ipa(text, unmarked=None, where=f"{where}: label '{text}': ", label=True)

@@ -6,6 +6,7 @@ lines, so every error names the file and the line."""
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from visemes.errors import LipstimError
@@ -68,7 +69,7 @@ def read_textgrid(
         Contiguous from 0 to the tier's end (seconds, as written in the file).  Empty
         intervals, ``sil``, ``sp`` (see :mod:`visemes.labels`) and gaps are ``sil``; adjacent
         silences are merged.  A label of several phonemes (``n̩`` = AH0 N) is split into equal
-        parts.  Labels may be ARPAbet (stress digits kept) or IPA (stress None).
+        parts (cut times rounded to 1 µs).  Labels may be ARPAbet (stress digits kept) or IPA (stress None).
 
     Raises
     ------
@@ -95,8 +96,9 @@ def read_textgrid(
         parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
     except Exception as exc:  # praatio raises bare exceptions (AttributeError, ValueError ...)
         raise LipstimError(
-            f"{origin}: praatio cannot read this layout ({type(exc).__name__}); re-save it from "
-            "Praat with 'Save as text file...'"
+            f"{origin}: the file follows Praat's format but praatio cannot read its layout "
+            f"({type(exc).__name__}; e.g. a short-format file needs Praat's blank third line); "
+            "re-save it from Praat with 'Save as text file...'"
         ) from None
     phones = _choose_tier(grid, tier, "phones", origin, required=True)
     words = _choose_tier(
@@ -110,7 +112,7 @@ def read_textgrid(
                 f"{origin}, line {t.line}: tier '{t.name}' is a point tier; phones and words "
                 "must be interval tiers"
             )
-    reader = LabelReader(label for _, _, label, _ in p_entries)
+    reader = LabelReader(e.label for e in p_entries)
     segments: list[Segment] = []
 
     def add(symbol, start, end, stress=None, word=None):
@@ -120,17 +122,19 @@ def read_textgrid(
             segments.append(Segment(symbol, start, end, stress, word))
 
     t = 0.0
-    for k, (start, end, label, line) in enumerate(p_entries, start=1):
-        where = f"{origin}, line {line}"
+    for k, e in enumerate(p_entries, start=1):
+        start, end, label = e.start, e.end, e.label
+        where = f"{origin}, line {e.label_line}"
         if end <= start:
             raise LipstimError(
-                f"{where}: interval {k} of tier '{phones.name}' ends ({end:g} s) at or before "
-                f"it starts ({start:g} s)"
+                f"{origin}, line {e.end_line}: interval {k} of tier '{phones.name}' ends "
+                f"({end:g} s) at or before it starts ({start:g} s)"
             )
         if start < t - 1e-9:
             raise LipstimError(
-                f"{where}: interval {k} of tier '{phones.name}' starts at {start:g} s, before "
-                f"the previous one ends ({t:g} s); intervals must not overlap"
+                f"{origin}, line {e.line}: interval {k} of tier '{phones.name}' starts at "
+                f"{start:g} s, before the previous one ends ({t:g} s); intervals must not "
+                "overlap"
             )
         if start > t + 1e-9:
             add(SILENCE, t, start)
@@ -150,10 +154,9 @@ def read_textgrid(
         else:
             parts = reader.read(label, f"{where}, tier '{phones.name}'")
             n = len(parts)
+            cuts = [start] + [round(start + (end - start) * j / n, 6) for j in range(1, n)]
             for j, (symbol, stress) in enumerate(parts):
-                a = start + (end - start) * j / n
-                b = end if j == n - 1 else start + (end - start) * (j + 1) / n
-                add(symbol, a, b, stress, word)
+                add(symbol, cuts[j], end if j == n - 1 else cuts[j + 1], stress, word)
         t = end
     if phones.xmax > t + 1e-9:
         add(SILENCE, t, phones.xmax)
@@ -202,17 +205,22 @@ def _praatio_entries(parsed, tier, origin):
             "file's layout; re-save it from Praat with 'Save as text file...'"
         )
     out = []
-    for entry, (start, end, label, line) in zip(entries, tier.entries, strict=True):
+    for entry, scanned in zip(entries, tier.entries, strict=True):
         try:
-            p_start, p_end, p_label = float(entry[0]), float(entry[1]), entry[2]
+            p_start, p_end, p_label = float(entry[0]), float(entry[1]), str(entry[2])
         except (TypeError, ValueError):
-            p_start, p_end, p_label = None, None, None
-        if p_start != start or p_end != end or p_label.strip() != label.strip():
+            p_start, p_end, p_label = None, None, ""
+        if (p_start, p_end, p_label.strip()) != (
+            scanned.start,
+            scanned.end,
+            scanned.label.strip(),
+        ):
             raise LipstimError(
-                f"{origin}, line {line}: praatio reads this interval of tier '{tier.name}' as "
-                f"{entry!r}; re-save the file from Praat with 'Save as text file...'"
+                f"{origin}, line {scanned.line}: praatio reads this interval of tier "
+                f"'{tier.name}' as {tuple(entry)!r}; re-save the file from Praat with 'Save as "
+                "text file...'"
             )
-        out.append((p_start, p_end, p_label, line))
+        out.append(replace(scanned, start=p_start, end=p_end, label=p_label))
     return out
 
 
@@ -220,9 +228,9 @@ def _word_at(entries, t):
     """The label of the non-silent word interval containing time ``t``."""
     from visemes.labels import is_noise_label, is_silence_label
 
-    for start, end, label, _ in entries:
-        if start <= t < end:
-            if is_silence_label(label) or is_noise_label(label):
+    for e in entries:
+        if e.start <= t < e.end:
+            if is_silence_label(e.label) or is_noise_label(e.label):
                 return None
-            return label.strip()
+            return e.label.strip()
     return None

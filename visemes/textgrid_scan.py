@@ -31,10 +31,22 @@ class Token:
     line: int
 
 
+@dataclass(frozen=True)
+class Entry:
+    """One interval (or point: ``start == end``) with the lines of its start, end and label."""
+
+    start: float
+    end: float
+    label: str
+    line: int
+    end_line: int
+    label_line: int
+
+
 @dataclass
 class ScannedTier:
-    """One tier: class (``IntervalTier`` or ``TextTier``), name, span, and its entries as
-    ``(start, end, label, line)`` (points: ``(time, time, label, line)``)."""
+    """One tier: class (``IntervalTier`` or ``TextTier``), name, span, and its
+    :class:`Entry` s."""
 
     cls: str
     name: str
@@ -204,12 +216,16 @@ def scan_textgrid(text: str, origin: str) -> ScannedGrid:
                 start = cur.take("num", f"{what}: start time (xmin)")
                 end = cur.take("num", f"{what}: end time (xmax)")
                 label = cur.take("text", f'{what}: its text in "quotes"')
-                tier.entries.append((start.value, end.value, label.value, start.line))
+                tier.entries.append(
+                    Entry(start.value, end.value, label.value, start.line, end.line, label.line)
+                )
             else:
                 what = f"point {k} of tier '{name}'"
                 time = cur.take("num", f"{what}: time")
                 label = cur.take("text", f'{what}: its mark in "quotes"')
-                tier.entries.append((time.value, time.value, label.value, time.line))
+                tier.entries.append(
+                    Entry(time.value, time.value, label.value, time.line, time.line, label.line)
+                )
         tiers.append(tier)
     if cur.pos < len(cur.toks):
         extra = cur.toks[cur.pos]
