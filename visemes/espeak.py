@@ -71,6 +71,7 @@ PARAM_WORDGAP = 7
 RATE_NORMAL_WPM = 175
 RATE_MIN_WPM, RATE_MAX_WPM = 80, 450
 DEFAULT_VOICE = "en-us"
+RANDOM_SEED = 1  # glibc's rand() starts from seed 1
 MBROLA_DIRS = ("/usr/share/mbrola/{v}", "/usr/share/mbrola/{v}/{v}", "/usr/share/mbrola/voices/{v}")
 
 
@@ -98,10 +99,17 @@ _CALLBACK = ctypes.CFUNCTYPE(
 
 @dataclass
 class _Engine:
-    """The initialised library (one per process: espeak-ng keeps global state)."""
+    """The initialised library (one per process: espeak-ng keeps global state).
+
+    ``seed`` resets espeak-ng's random generator (its noise sources) before each synthesis, so
+    the same input gives the same samples however many syntheses came before: espeak-ng 1.51
+    draws from the C library's ``rand()`` (``srand``), 1.52 and later from its own generator
+    (``espeak_ng_SetRandSeed``).
+    """
 
     lib: ctypes.CDLL
     sample_rate: int
+    seed: object
     lock: threading.Lock = field(default_factory=threading.Lock)
 
 
@@ -150,7 +158,13 @@ def _engine() -> _Engine:
             "libespeak-ng could not start (its data folder espeak-ng-data is missing?); "
             "reinstall with 'apt-get install --reinstall libespeak-ng1 espeak-ng-data'"
         )
-    return _Engine(lib, rate)
+    try:
+        seed = lib.espeak_ng_SetRandSeed
+        seed.argtypes, seed.restype = [ctypes.c_long], None
+    except AttributeError:  # espeak-ng <= 1.51 uses the C library's rand()
+        seed = ctypes.CDLL(None).srand
+        seed.argtypes, seed.restype = [ctypes.c_uint], None
+    return _Engine(lib, rate, seed)
 
 
 def espeak_version() -> str:
@@ -166,22 +180,26 @@ def mbrola_voice_paths(voice: str) -> tuple[str | None, list[Path]]:
     return shutil.which("mbrola"), sorted(paths, key=lambda p: not p.is_file())
 
 
+def _check_mbrola(voice: str) -> None:
+    """A clear error when an MBROLA voice is asked for but MBROLA or the voice is missing."""
+    program, paths = mbrola_voice_paths(voice)
+    have_voice = paths[0].is_file()
+    if program is not None and have_voice:
+        return
+    missing = [] if program else ["the mbrola program"]
+    if not have_voice:
+        missing.append(f"its voice data ({MBROLA_DIRS[1].format(v=paths[0].name)})")
+    raise LipstimError(
+        f"MBROLA voice '{voice}' needs {' and '.join(missing)}, which are not installed; "
+        "MBROLA is not free software and is an explicit opt-in: enable Debian's contrib and "
+        f"non-free sections, then 'apt-get install mbrola mbrola-{paths[0].name}' "
+        "(docs/inputs.md, MBROLA), or use the default voice en-us"
+    )
+
+
 def _select_voice(engine: _Engine, voice: str) -> None:
     if voice.split("/")[-1].startswith("mb-"):
-        program, paths = mbrola_voice_paths(voice)
-        if program is None or not paths[0].is_file():
-            missing = []
-            if program is None:
-                missing.append("the mbrola program")
-            if not paths[0].is_file():
-                missing.append(f"its voice data ({paths[1].as_posix()})")
-            database = paths[1].name
-            raise LipstimError(
-                f"MBROLA voice '{voice}' needs {' and '.join(missing)}, which are not "
-                f"installed; MBROLA is not free software and is an explicit opt-in: enable "
-                f"Debian's contrib and non-free sections, then 'apt-get install mbrola "
-                f"mbrola-{database}' (docs/inputs.md, MBROLA), or use the default voice en-us"
-            )
+        _check_mbrola(voice)
     if engine.lib.espeak_SetVoiceByName(voice.encode()) != 0:
         raise LipstimError(
             f"espeak-ng has no voice '{voice}'; list the English ones with "
@@ -274,47 +292,13 @@ def synthesize(
     speech = [p for p in phones if p.symbol != SILENCE]
     if not speech:
         raise LipstimError("nothing to say: the input has no phonemes")
-    text = espeak_input(phones).encode("utf-8")
-    engine = _engine()
-    chunks: list = []
-    events: list[tuple[str, int, int]] = []
-    rates: list[int] = []
-    failures: list[BaseException] = []
-
-    def callback(wav, n, event_ptr):
-        try:
-            if wav and n > 0:
-                chunks.append(np.ctypeslib.as_array(wav, shape=(n,)).copy())
-            k = 0
-            while event_ptr[k].type != EVENT_LIST_TERMINATED:
-                ev = event_ptr[k]
-                if ev.type == EVENT_PHONEME:
-                    events.append((ev.id.string.decode("utf-8"), ev.sample, ev.audio_position))
-                elif ev.type == EVENT_SAMPLERATE:
-                    rates.append(ev.id.number)
-                k += 1
-        except BaseException as exc:  # never let an exception cross into C
-            failures.append(exc)
-            return 1
-        return 0
-
-    c_callback = _CALLBACK(callback)
-    with engine.lock:
-        _select_voice(engine, voice)
-        engine.lib.espeak_SetSynthCallback(c_callback)
-        engine.lib.espeak_SetParameter(PARAM_RATE, wpm, 0)
-        engine.lib.espeak_SetParameter(PARAM_WORDGAP, 0, 0)
-        status = engine.lib.espeak_Synth(
-            text, len(text) + 1, 0, POS_CHARACTER, 0, CHARS_UTF8 | PHONEMES_INPUT, None, None
-        )
-    if failures:
-        raise failures[0]
-    if status != 0:
-        raise LipstimError(f"espeak-ng failed to synthesise (error {status}) for: {text.decode()}")
-    sample_rate = rates[-1] if rates else engine.sample_rate
-    audio = np.concatenate(chunks).astype(np.int16) if chunks else np.zeros(0, np.int16)
+    text = espeak_input(phones)
+    if voice.split("/")[-1].startswith("mb-"):
+        _check_mbrola(voice)
+    pcm, events, sample_rate = _synthesize_in_fresh_process(text, wpm, voice)
+    audio = np.frombuffer(pcm, dtype="<i2").astype(np.int16)
     if len(audio) == 0:
-        raise LipstimError(f"espeak-ng produced no audio for: {text.decode()}")
+        raise LipstimError(f"espeak-ng produced no audio for: {text}")
     for name, sample, ms in events:
         if abs(1000.0 * sample / sample_rate - ms) > 1.0:
             raise LipstimError(
@@ -351,6 +335,107 @@ def synthesize(
     return Synthesis(segments, audio, sample_rate)
 
 
+def _synthesize_here(text: str, wpm: int, voice: str) -> tuple[bytes, list, int]:
+    """Synthesise in this process: raw little-endian int16 samples, the phoneme events
+    ``[(mnemonic, sample, ms), ...]`` and the sample rate.  Run once per process (see
+    :func:`_synthesize_in_fresh_process`)."""
+    engine = _engine()
+    chunks: list[bytes] = []
+    events: list[tuple[str, int, int]] = []
+    rates: list[int] = []
+    failures: list[BaseException] = []
+
+    def callback(wav, n, event_ptr):
+        try:
+            if wav and n > 0:
+                chunks.append(ctypes.string_at(wav, 2 * n))
+            k = 0
+            while event_ptr[k].type != EVENT_LIST_TERMINATED:
+                ev = event_ptr[k]
+                if ev.type == EVENT_PHONEME:
+                    events.append((ev.id.string.decode("utf-8"), ev.sample, ev.audio_position))
+                elif ev.type == EVENT_SAMPLERATE:
+                    rates.append(ev.id.number)
+                k += 1
+        except BaseException as exc:  # never let an exception cross into C
+            failures.append(exc)
+            return 1
+        return 0
+
+    c_callback = _CALLBACK(callback)
+    data = text.encode("utf-8")
+    with engine.lock:
+        _select_voice(engine, voice)
+        engine.lib.espeak_SetSynthCallback(c_callback)
+        engine.lib.espeak_SetParameter(PARAM_RATE, wpm, 0)
+        engine.lib.espeak_SetParameter(PARAM_WORDGAP, 0, 0)
+        engine.seed(RANDOM_SEED)
+        status = engine.lib.espeak_Synth(
+            data, len(data) + 1, 0, POS_CHARACTER, 0, CHARS_UTF8 | PHONEMES_INPUT, None, None
+        )
+    if failures:
+        raise failures[0]
+    if status != 0:
+        raise LipstimError(f"espeak-ng failed to synthesise (error {status}) for: {text}")
+    return b"".join(chunks), events, rates[-1] if rates else engine.sample_rate
+
+
+def _synthesize_in_fresh_process(text: str, wpm: int, voice: str) -> tuple[bytes, list, int]:
+    """:func:`_synthesize_here` in a new Python process.
+
+    libespeak-ng keeps wave-generator state from one synthesis to the next (its pitch
+    "flutter" phase, among others; neither ``espeak_Cancel`` nor ``espeak_Terminate`` +
+    ``espeak_Initialize`` resets it), so in one process the same input gives different samples
+    depending on what was said before (measured: up to 9 samples' difference in length, and
+    different waveforms from sample 64 on).  The first synthesis of a process is reproducible,
+    so every synthesis runs as the first of its own process (about 0.1 s each).
+    """
+    import json
+    import subprocess
+    import sys
+
+    root = str(Path(__file__).resolve().parents[1])
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])]),
+    }
+    request = json.dumps({"text": text, "wpm": wpm, "voice": voice}).encode()
+    proc = subprocess.run(
+        [sys.executable, "-m", "visemes.espeak"],
+        input=request,
+        capture_output=True,
+        env=env,
+        timeout=600,
+    )
+    header, _, pcm = proc.stdout.partition(b"\n")
+    try:
+        reply = json.loads(header)
+    except ValueError:
+        tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no output"]
+        raise LipstimError(f"the espeak-ng worker process failed: {tail[0]}") from None
+    if "error" in reply:
+        raise LipstimError(reply["error"])
+    if len(pcm) != reply["bytes"]:
+        raise LipstimError("the espeak-ng worker process returned truncated audio")
+    return pcm, [tuple(e) for e in reply["events"]], int(reply["sample_rate"])
+
+
+def _worker_main() -> None:
+    """``python -m visemes.espeak``: one synthesis, request as JSON on stdin; replies with a
+    JSON line (events, sample rate, byte count, or error) followed by the raw samples."""
+    import json
+    import sys
+
+    request = json.loads(sys.stdin.buffer.read())
+    try:
+        pcm, events, rate = _synthesize_here(request["text"], request["wpm"], request["voice"])
+    except LipstimError as exc:
+        sys.stdout.buffer.write(json.dumps({"error": str(exc)}).encode() + b"\n")
+        return
+    reply = {"events": events, "sample_rate": rate, "bytes": len(pcm)}
+    sys.stdout.buffer.write(json.dumps(reply).encode() + b"\n" + pcm)
+
+
 def write_wav(path: str | Path, audio, sample_rate: int) -> Path:
     """Write int16 mono ``audio`` as a WAV file (stdlib ``wave``), atomically."""
     import numpy as np
@@ -367,3 +452,7 @@ def write_wav(path: str | Path, audio, sample_rate: int) -> Path:
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+if __name__ == "__main__":
+    _worker_main()

@@ -65,7 +65,7 @@ def _csv_rows(text: str, origin: str) -> list[tuple[int, dict]]:
         cells = [c.strip() for c in cells]
         if not any(cells) or cells[0].startswith("#"):
             continue
-        if columns is None and cells[0].lower() == "symbol":
+        if columns is None and not rows and any(c.lower() in COLUMNS for c in cells):
             names = tuple(c.lower() for c in cells)
             unknown = [c for c in names if c not in COLUMNS]
             if unknown or not {"symbol", "start", "end"} <= set(names):
