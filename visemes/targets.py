@@ -109,16 +109,22 @@ def _resolve_base(table: DataTable, name_or_path: str | Path) -> str | Path:
     return base
 
 
+def _key(name_or_path) -> str:
+    text = str(name_or_path)
+    is_path = isinstance(name_or_path, Path) or "/" in text or text.endswith(".toml")
+    return str(Path(text).resolve()) if is_path else text
+
+
 def _merged(table: DataTable, name_or_path, seen: tuple) -> DataTable:
     """The table with its ``extends`` base merged in (module docstring)."""
     if "extends" not in table.data:
         return table
     base_name = _resolve_base(table, name_or_path)
-    key = str(Path(base_name).resolve()) if isinstance(base_name, Path) else base_name
-    if key in seen:
+    seen = (*seen, _key(name_or_path))
+    if _key(base_name) in seen:
         raise table.error("extends", f"'{table.data['extends']}' extends itself (a cycle)")
-    load_targets(base_name)  # the base must be valid on its own; its errors cite its file
-    base = _merged(load_table("visemes", base_name), base_name, (*seen, key))
+    _load(base_name, seen)  # the base must be valid on its own; its errors cite its file
+    base = _merged(load_table("visemes", base_name), base_name, seen)
     data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.data.items()}
     for name, value in table.data.items():
         if name == "extends":
@@ -143,7 +149,11 @@ def load_targets(name_or_path: str | Path = "targets") -> TargetTable:
     Raises LipstimError (file and key) when a phoneme of the inventory has no target, a key
     names an unknown channel or group, or a value is outside its channel's range.
     """
-    table = _merged(load_table("visemes", name_or_path), name_or_path, ())
+    return _load(name_or_path, ())
+
+
+def _load(name_or_path: str | Path, seen: tuple) -> TargetTable:
+    table = _merged(load_table("visemes", name_or_path), name_or_path, seen)
     channels = _read_channels(table)
     groups: dict[str, tuple[str, ...]] = {}
     for group, members in table.section("groups").items():

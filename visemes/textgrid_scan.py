@@ -105,9 +105,16 @@ def tokens(text: str, origin: str) -> list[Token]:
             while True:
                 k = text.find('"', j)
                 if k < 0:
+                    multi = next((t for t in out if t.kind == "text" and "\n" in t.value), None)
+                    hint = (
+                        f" (the text starting on line {multi.line} runs over several lines: is "
+                        "its closing quote missing?)"
+                        if multi
+                        else ""
+                    )
                     raise LipstimError(
-                        f'{origin}, line {start_line}: a text opened with " is never closed; '
-                        'close it with " (a quote inside a text is written "")'
+                        f'{origin}, line {start_line}: a text opened with " is never closed'
+                        f'{hint}; close it with " (a quote inside a text is written "")'
                     )
                 parts.append(text[j:k])
                 line += text.count("\n", j, k)
