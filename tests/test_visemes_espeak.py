@@ -173,6 +173,8 @@ def test_synthesis_is_deterministic_and_rate_changes_speed():
     phones = P("AA", "B", "AA")
     one, two = synthesize(phones), synthesize(phones)
     assert np.array_equal(one.audio, two.audio) and one.segments == two.segments
+    segments, audio, sample_rate = synthesize(phones)  # also unpacks as a tuple
+    assert np.array_equal(audio, one.audio) and sample_rate == one.sample_rate
     fast = synthesize(phones, rate=2.0)
     assert fast.duration < 0.75 * one.duration
     with pytest.raises(LipstimError, match=r"outside espeak-ng's 80..450"):

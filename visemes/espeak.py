@@ -254,6 +254,10 @@ class Synthesis:
         """Audio length in seconds."""
         return len(self.audio) / self.sample_rate
 
+    def __iter__(self):
+        """``segments, audio, sample_rate = synthesize(...)``."""
+        return iter((self.segments, self.audio, self.sample_rate))
+
 
 def synthesize(
     phones: list[Phone],

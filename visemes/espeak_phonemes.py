@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from difflib import SequenceMatcher
 from functools import lru_cache
+from types import MappingProxyType
 
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
@@ -33,7 +34,7 @@ from visemes.inventory import load_inventory
 from visemes.notation import arpabet_token
 from visemes.segments import SILENCE, Phone
 
-ESPEAK_STRESS = {"'": 1, ",": 2, "%": 0}
+ESPEAK_STRESS = MappingProxyType({"'": 1, ",": 2, "%": 0})
 PAUSE_NAMES = ("||", "|")
 
 

@@ -27,14 +27,15 @@ from __future__ import annotations
 import unicodedata
 from collections.abc import Iterable, Sequence
 from functools import lru_cache
+from types import MappingProxyType
 
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 from visemes.inventory import load_inventory
 from visemes.segments import SILENCE
 
-STRESS_MARKS = {"ˈ": 1, "'": 1, "ˌ": 2}
-_MARK_OUT = {1: "ˈ", 2: "ˌ"}
+STRESS_MARKS = MappingProxyType({"ˈ": 1, "'": 1, "ˌ": 2})
+_MARK_OUT = MappingProxyType({1: "ˈ", 2: "ˌ"})
 
 Phonemes = list[tuple[str, int | None]]
 

@@ -10,6 +10,7 @@ after "point" (3.14 -> "three point one four"); ordinals 1st 2nd 3rd 4th ... bec
 from __future__ import annotations
 
 import re
+from types import MappingProxyType
 
 from visemes.errors import LipstimError
 
@@ -19,18 +20,20 @@ _ONES = (
 ).split()
 _TENS = "_ _ twenty thirty forty fifty sixty seventy eighty ninety".split()
 _SCALES = ("", "thousand", "million", "billion", "trillion")
-_ORDINAL_WORDS = {
-    "one": "first",
-    "two": "second",
-    "three": "third",
-    "five": "fifth",
-    "eight": "eighth",
-    "nine": "ninth",
-    "twelve": "twelfth",
-}
+_ORDINAL_WORDS = MappingProxyType(
+    {
+        "one": "first",
+        "two": "second",
+        "three": "third",
+        "five": "fifth",
+        "eight": "eighth",
+        "nine": "ninth",
+        "twelve": "twelfth",
+    }
+)
 MAX_NUMBER = 10**15 - 1
-NUMBER_TOKEN = re.compile(r"^(\d{1,3}(?:,\d{3})+|\d+)(?:\.(\d+))?$")
-ORDINAL_TOKEN = re.compile(r"^(\d+)(st|nd|rd|th)$", re.IGNORECASE)
+NUMBER_TOKEN = r"^(\d{1,3}(?:,\d{3})+|\d+)(?:\.(\d+))?$"
+ORDINAL_TOKEN = r"^(\d+)(st|nd|rd|th)$"
 
 
 def _below_thousand(n: int) -> list[str]:
@@ -101,10 +104,10 @@ def ordinal_to_words(n: int) -> list[str]:
 def number_token_to_words(token: str) -> list[str] | None:
     """Words for a number as written in text (``"42"``, ``"1,000"``, ``"3.5"``, ``"21st"``),
     or None if ``token`` is not one."""
-    m = ORDINAL_TOKEN.match(token)
+    m = re.match(ORDINAL_TOKEN, token, re.IGNORECASE)
     if m:
         return ordinal_to_words(int(m.group(1)))
-    m = NUMBER_TOKEN.match(token)
+    m = re.match(NUMBER_TOKEN, token)
     if not m:
         return None
     words = int_to_words(int(m.group(1).replace(",", "")))

@@ -32,7 +32,7 @@ from visemes.shorthand import parse_shorthand, shorthand_table
 
 NOTATIONS = ("auto", "shorthand", "arpabet", "ipa", "text")
 TIMINGS = ("default", "espeak")
-_ARPABET_SHAPE = re.compile(r"^[A-Z]{1,2}[0-9]?$")
+_ARPABET_SHAPE = r"^[A-Z]{1,2}[0-9]?$"
 _BARE_VCV_VOWELS = ("a", "i", "u")
 
 __all__ = [
@@ -73,7 +73,7 @@ def detect_notation(text: str) -> str:
     if "/" in s:
         return "shorthand"
     tokens = s.split()
-    if s == s.upper() and all(_ARPABET_SHAPE.match(t) for t in tokens):
+    if s == s.upper() and all(re.match(_ARPABET_SHAPE, t) for t in tokens):
         if any(t[-1].isdigit() for t in tokens) or all(is_arpabet_token(t) for t in tokens):
             return "arpabet"
     if is_bare_vcv(s):

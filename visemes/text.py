@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from functools import lru_cache
+from types import MappingProxyType
 
 from visemes.errors import LipstimError
 from visemes.notation import Phonemes, from_ipa, is_arpabet_token, parse_arpabet
@@ -31,8 +33,7 @@ from visemes.segments import SILENCE, Phone
 
 G2P_NAMES = ("cmudict", "espeak")
 
-_TOKEN = re.compile(
-    r"""
+_TOKEN = r"""
       (?P<space>\s+)
     | (?P<inline>\{[^{}]*\})
     | (?P<ordinal>\d+(?:st|nd|rd|th))(?![^\W\d_])
@@ -42,11 +43,14 @@ _TOKEN = re.compile(
     | (?P<short>[,;:—–]|-+)
     | (?P<quiet>["“”‘’'()\[\]])
     | (?P<symbol>[&%])
-    """,
-    re.VERBOSE,
-)
+    """
 _KINDS = ("space", "inline", "ordinal", "number", "word", "long", "short", "quiet", "symbol")
-_SYMBOL_WORDS = {"&": "and", "%": "percent"}
+_SYMBOL_WORDS = MappingProxyType({"&": "and", "%": "percent"})
+
+
+@lru_cache(maxsize=1)
+def _token_pattern() -> re.Pattern:
+    return re.compile(_TOKEN, re.VERBOSE)
 
 
 def inline_phonemes(content: str, where: str) -> Phonemes:
@@ -105,7 +109,7 @@ def phones_from_text(
 
     pos = 0
     while pos < len(text):
-        m = _TOKEN.match(text, pos)
+        m = _token_pattern().match(text, pos)
         if m is None:
             raise LipstimError(
                 f"'{text[pos]}' (character {pos + 1} of '{text}') cannot be read as text; "

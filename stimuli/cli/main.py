@@ -116,8 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
         "phonemes",
         parents=[common],
         help="print timed phonemes",
-        description="Print the timed phoneme segments of an input: VCV shorthand, ARPAbet, "
-        "IPA or English text (timed by the default model or by espeak-ng), a forced "
+        description="Print the timed phoneme segments of an input: VCV shorthand, ARPAbet,\n"
+        "IPA or English text (timed by the default model or by espeak-ng), a forced\n"
         "aligner's TextGrid, or a segment list.  See docs/inputs.md.",
         epilog=PHONEMES_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
