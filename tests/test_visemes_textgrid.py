@@ -318,6 +318,26 @@ def test_malformed_files_name_the_line(tmp_path, old, new, message):
     assert "\n" not in str(err.value)
 
 
+def test_point_tier_is_not_a_phone_tier(tmp_path):
+    text = """File type = "ooTextFile"
+Object class = "TextGrid"
+
+0
+1
+<exists>
+1
+"TextTier"
+"phones"
+0
+1
+1
+0.5
+"B"
+"""
+    with pytest.raises(LipstimError, match=r"line 8: tier 'phones' is a point tier"):
+        read_textgrid(_write(tmp_path, text))
+
+
 def test_unknown_ipa_label(tmp_path):
     path = _write(tmp_path, SHORT.replace('"tʃ"', '"ʘ"'))
     with pytest.raises(

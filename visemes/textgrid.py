@@ -104,14 +104,14 @@ def read_textgrid(
     words = _choose_tier(
         grid, word_tier, "words", origin, required=word_tier is not None, like=phones
     )
-    p_entries = _praatio_entries(parsed, phones, origin)
-    w_entries = _praatio_entries(parsed, words, origin) if words else []
     for t in (phones, words):
         if t is not None and t.cls != "IntervalTier":
             raise LipstimError(
                 f"{origin}, line {t.line}: tier '{t.name}' is a point tier; phones and words "
                 "must be interval tiers"
             )
+    p_entries = _praatio_entries(parsed, phones, origin)
+    w_entries = _praatio_entries(parsed, words, origin) if words else []
     reader = LabelReader(e.label for e in p_entries)
     segments: list[Segment] = []
 
