@@ -1,0 +1,357 @@
+"""Trial lists for presentation software, from a set of stimulus sidecars.
+
+For a folder ``DIR`` of stimuli it writes, atomically:
+
+* ``DIR/conditions.csv``: a PsychoPy conditions file, one row per stimulus: ``stimulus``
+  (the video's path relative to ``DIR``), ``token``, ``consonant``, ``vowel``,
+  ``condition``, ``repetition``, ``duration_s``, ``fps``, ``frame_count``,
+  ``audio_offset_ms`` (empty when the sidecar has none) and ``correct_response`` (the
+  consonant);
+* ``DIR/timeline.json``: a jsPsych 7 timeline of ``video-keyboard-response`` trials
+  (``jsPsychVideoKeyboardResponse``), each with ``stimulus: [path]`` and its ``data``, plus
+  a ``preload`` trial listing every video (see ``docs/designs.md`` for the five lines of
+  JavaScript that run it);
+* ``DIR/stimuli.csv``: plain metadata, one row per stimulus (sidecar, input, view, size,
+  face, blending, speaking rate, degradations, the video's sha256);
+* optionally ``DIR/lists/list_NN.csv`` and ``list_NN.json``: counterbalanced orders
+  (:func:`counterbalanced_orders`), and ``DIR/lists/lists.json`` saying how they were made.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stimuli.encode.files import write_atomic
+from visemes.errors import LipstimError
+
+CONDITION_COLUMNS = (
+    "stimulus",
+    "token",
+    "consonant",
+    "vowel",
+    "condition",
+    "repetition",
+    "duration_s",
+    "fps",
+    "frame_count",
+    "audio_offset_ms",
+    "correct_response",
+)
+METADATA_COLUMNS = (
+    "stimulus",
+    "sidecar",
+    "input",
+    "token",
+    "consonant",
+    "vowel",
+    "condition",
+    "repetition",
+    "fps",
+    "frame_count",
+    "duration_s",
+    "audio_offset_ms",
+    "view",
+    "width",
+    "height",
+    "face",
+    "blending",
+    "speaking_rate",
+    "degradations",
+    "video_sha256",
+)
+DEFAULT_CONDITION = "intact"
+
+
+@dataclass(frozen=True)
+class Stimulus:
+    """One stimulus of a set: its sidecar, where it is, and what it is."""
+
+    sidecar_path: Path
+    sidecar: dict
+    video: Path
+    token: str
+    consonant: str
+    vowel: str
+    condition: str
+    repetition: int
+
+
+def _shorthand(symbol: str) -> str | None:
+    from visemes.inventory import load_inventory
+
+    phone = load_inventory().get(re.sub(r"\d$", "", symbol))
+    return phone.shorthand if phone else None
+
+
+def _vcv_parts(sidecar: dict) -> tuple[str, str]:
+    """(consonant, vowel) in shorthand letters for a V C V token, else ('', '')."""
+    from visemes.inventory import load_inventory
+
+    design = sidecar.get("design") or {}
+    if design.get("consonant") and design.get("vowel"):
+        return str(design["consonant"]), str(design["vowel"])
+    inventory = load_inventory()
+    phones = [p["symbol"] for p in sidecar.get("phonemes", []) if p["symbol"] != "sil"]
+    bare = [re.sub(r"\d$", "", p) for p in phones]
+    if len(bare) < 3 or any(b not in inventory for b in bare):
+        return "", ""
+    if not (inventory[bare[0]].is_vowel and inventory[bare[-1]].is_vowel and bare[0] == bare[-1]):
+        return "", ""
+    middle = bare[1:-1]
+    if any(inventory[b].is_vowel for b in middle):
+        return "", ""
+    letters = [_shorthand(b) for b in middle]
+    vowel = _shorthand(bare[0])
+    if vowel is None or None in letters:
+        return "", ""
+    return "".join(letters), vowel
+
+
+def load_stimulus(sidecar_path: str | Path) -> Stimulus:
+    """Read one sidecar and find its video (``files.video``, beside the sidecar)."""
+    path = Path(sidecar_path)
+    try:
+        sidecar = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise LipstimError(f"cannot read sidecar {path}: {exc.strerror}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LipstimError(f"{path}: not valid JSON ({exc}); re-render the stimulus") from None
+    try:
+        video = path.parent / sidecar["files"]["video"]
+    except (KeyError, TypeError):
+        raise LipstimError(f"{path}: no files.video; is it a lipstim stimulus sidecar?") from None
+    if not video.is_file():
+        raise LipstimError(f"{path}: its video {video} is missing; re-render the stimulus")
+    consonant, vowel = _vcv_parts(sidecar)
+    design = sidecar.get("design") or {}
+    token = design.get("token") or (f"{vowel}{consonant}{vowel}" if consonant else video.stem)
+    return Stimulus(
+        sidecar_path=path,
+        sidecar=sidecar,
+        video=video,
+        token=str(token),
+        consonant=consonant,
+        vowel=vowel,
+        condition=str(sidecar.get("condition") or design.get("condition") or DEFAULT_CONDITION),
+        repetition=int(design.get("repetition", 1)),
+    )
+
+
+def find_sidecars(folder: str | Path) -> list[Path]:
+    """The stimulus sidecars (``format`` lipstim-stimulus) directly in ``folder``, by name."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise LipstimError(f"no folder {folder}")
+    out = []
+    for p in sorted(folder.glob("*.json")):
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(data, dict) and str(data.get("format", "")).startswith("lipstim-stimulus"):
+            out.append(p)
+    return out
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+
+
+def _csv(rows: list[dict], columns: Sequence[str]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({c: row.get(c, "") for c in columns})
+    return buf.getvalue()
+
+
+def _offset(sidecar: dict):
+    value = sidecar.get("audio_offset_ms")
+    return "" if value is None else value
+
+
+def condition_row(s: Stimulus, base: Path) -> dict:
+    """A stimulus's row of ``conditions.csv``."""
+    sc = s.sidecar
+    return {
+        "stimulus": _rel(s.video, base),
+        "token": s.token,
+        "consonant": s.consonant,
+        "vowel": s.vowel,
+        "condition": s.condition,
+        "repetition": s.repetition,
+        "duration_s": sc.get("duration_s", ""),
+        "fps": sc.get("fps", ""),
+        "frame_count": sc.get("frame_count", ""),
+        "audio_offset_ms": _offset(sc),
+        "correct_response": s.consonant,
+    }
+
+
+def metadata_row(s: Stimulus, base: Path) -> dict:
+    """A stimulus's row of ``stimuli.csv``."""
+    sc = s.sidecar
+    render, model = sc.get("render", {}), sc.get("model", {})
+    size = sc.get("frame_size", render)
+    return {
+        **condition_row(s, base),
+        "sidecar": _rel(s.sidecar_path, base),
+        "input": sc.get("input", ""),
+        "view": render.get("view", ""),
+        "width": size.get("width", ""),
+        "height": size.get("height", ""),
+        "face": model.get("face", ""),
+        "blending": model.get("blending", ""),
+        "speaking_rate": model.get("speaking_rate", ""),
+        "degradations": " | ".join(d.get("spec", d["name"]) for d in sc.get("degradations", [])),
+        "video_sha256": sc.get("sha256", {}).get(s.video.name, ""),
+    }
+
+
+def _choices(stimuli: Sequence[Stimulus]):
+    keys = sorted({s.consonant for s in stimuli if s.consonant})
+    if len(keys) >= 2 and all(len(k) == 1 for k in keys):
+        return keys
+    return "ALL_KEYS"
+
+
+def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
+    """The jsPsych description: a preload trial and one video trial per stimulus."""
+    choices = _choices(stimuli)
+    trials = []
+    for s in stimuli:
+        row = condition_row(s, base)
+        size = s.sidecar.get("frame_size", s.sidecar.get("render", {}))
+        trial = {
+            "type": "video-keyboard-response",
+            "stimulus": [row["stimulus"]],
+            "choices": choices,
+            "autoplay": True,
+            "controls": False,
+            "response_allowed_while_playing": True,
+            "trial_ends_after_video": False,
+            "data": {k: row[k] for k in CONDITION_COLUMNS if k != "correct_response"}
+            | {"correct_response": row["correct_response"]},
+        }
+        if size.get("width") and size.get("height"):
+            trial["width"], trial["height"] = int(size["width"]), int(size["height"])
+        trials.append(trial)
+    return {
+        "format": "lipstim-jspsych-timeline/1",
+        "jspsych": "7",
+        "plugins": {
+            "preload": "jsPsychPreload",
+            "video-keyboard-response": "jsPsychVideoKeyboardResponse",
+        },
+        "preload": {"type": "preload", "video": sorted({t["stimulus"][0] for t in trials})},
+        "timeline": trials,
+    }
+
+
+def williams_rows(n: int) -> list[list[int]]:
+    """Williams (1949) balanced Latin square rows for ``n`` items.
+
+    For even n: n rows; each item at each position once, and each ordered pair of items
+    adjacent exactly once.  For odd n: 2n rows (the square and its mirror image); each half
+    is a Latin square, and over all 2n rows each ordered pair is adjacent exactly twice.
+    """
+    if n < 1:
+        raise ValueError("n must be >= 1")
+    first, lo, hi = [0], 1, n - 1
+    while len(first) < n:
+        first.append(lo)
+        lo += 1
+        if len(first) < n:
+            first.append(hi)
+            hi -= 1
+    rows = [[(x + i) % n for x in first] for i in range(n)]
+    if n % 2:
+        rows += [row[::-1] for row in rows]
+    return rows
+
+
+def counterbalanced_orders(n_items: int, n_lists: int, seed: int = 0) -> list[list[int]]:
+    """``n_lists`` orders of ``n_items`` items (indices), each a permutation.
+
+    Built from a Williams balanced Latin square whose item labels and row order are shuffled
+    by ``numpy.random.default_rng(seed)``: with ``n_lists = n_items`` (or a multiple) every
+    item is at every serial position equally often; for even ``n_items`` every ordered pair
+    is also adjacent once per square, and for odd ``n_items`` it is with ``2 * n_items``
+    lists.
+    """
+    if n_items < 1 or n_lists < 1:
+        raise LipstimError("counterbalanced lists need at least one stimulus and one list")
+    rng = np.random.default_rng(seed)
+    rows = williams_rows(n_items)
+    halves = [rows[:n_items], rows[n_items:]] if n_items % 2 else [rows]
+    if len(halves) == 2 and rng.random() < 0.5:
+        halves.reverse()
+    ordered = [row for half in halves for row in (half[i] for i in rng.permutation(len(half)))]
+    labels = rng.permutation(n_items)
+    return [[int(labels[x]) for x in ordered[k % len(ordered)]] for k in range(n_lists)]
+
+
+def write_trial_lists(
+    stimuli: Sequence[Stimulus], out_dir: str | Path, lists: int = 0, seed: int = 0
+) -> dict[str, Path]:
+    """Write conditions.csv, timeline.json, stimuli.csv (and ``lists`` counterbalanced lists
+    under ``lists/``) into ``out_dir``; paths inside are relative to ``out_dir``.  Returns
+    what was written, by name."""
+    base = Path(out_dir)
+    if not stimuli:
+        raise LipstimError(f"no stimuli for the trial lists in {base}")
+    base.mkdir(parents=True, exist_ok=True)
+    seen = {}
+    for s in stimuli:
+        key = s.video.resolve()
+        if key in seen:
+            raise LipstimError(f"{s.sidecar_path} and {seen[key]} name the same video {s.video}")
+        seen[key] = s.sidecar_path
+    rows = [condition_row(s, base) for s in stimuli]
+    written = {
+        "conditions": write_atomic(base / "conditions.csv", _csv(rows, CONDITION_COLUMNS)),
+        "timeline": write_atomic(
+            base / "timeline.json", json.dumps(jspsych_timeline(stimuli, base), indent=2) + "\n"
+        ),
+        "stimuli": write_atomic(
+            base / "stimuli.csv",
+            _csv([metadata_row(s, base) for s in stimuli], METADATA_COLUMNS),
+        ),
+    }
+    if lists:
+        folder = base / "lists"
+        folder.mkdir(exist_ok=True)
+        orders = counterbalanced_orders(len(stimuli), lists, seed)
+        width = max(2, len(str(lists)))
+        for k, order in enumerate(orders, start=1):
+            name = f"list_{k:0{width}d}"
+            chosen = [stimuli[i] for i in order]
+            # paths stay relative to the list file's own folder
+            listed = [dict(condition_row(s, folder), order=j + 1) for j, s in enumerate(chosen)]
+            written[name] = write_atomic(
+                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS))
+            )
+            write_atomic(
+                folder / f"{name}.json",
+                json.dumps(jspsych_timeline(chosen, folder), indent=2) + "\n",
+            )
+        summary = {
+            "format": "lipstim-lists/1",
+            "method": "Williams balanced Latin square, labels and rows shuffled by "
+            "numpy.random.default_rng(seed)",
+            "seed": seed,
+            "lists": lists,
+            "orders": [[_rel(stimuli[i].video, base) for i in order] for order in orders],
+        }
+        written["lists"] = write_atomic(folder / "lists.json", json.dumps(summary, indent=2) + "\n")
+    return written
