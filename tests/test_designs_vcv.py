@@ -1,0 +1,217 @@
+"""VCV sets: names, repetitions and jitter (with a stand-in renderer, no OpenGL), validation
+rules on constructed sidecars."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from stimuli.designs import vcv_set
+from stimuli.designs.stimulus import Settings
+from stimuli.designs.validate import validate_stimulus
+from visemes.errors import LipstimError
+
+
+def test_names_are_stable_and_readable(tmp_path):
+    one = vcv_set.plan_vcv_set("b,d,th", "a,i", tmp_path)
+    assert [t.out.name for t in one] == [
+        "aba.mp4",
+        "ada.mp4",
+        "atha.mp4",
+        "ibi.mp4",
+        "idi.mp4",
+        "ithi.mp4",
+    ]
+    assert [t.text for t in one[:3]] == ["a/b/a", "a/d/a", "a/th/a"]
+    three = vcv_set.plan_vcv_set(["b"], ["a", "u"], tmp_path, repetitions=3)
+    assert [t.out.name for t in three] == [
+        "a-b-a_r1.mp4",
+        "a-b-a_r2.mp4",
+        "a-b-a_r3.mp4",
+        "u-b-u_r1.mp4",
+        "u-b-u_r2.mp4",
+        "u-b-u_r3.mp4",
+    ]
+    assert [t.copy_of.name if t.copy_of else None for t in three[:3]] == [
+        None,
+        "a-b-a_r1.mp4",
+        "a-b-a_r1.mp4",
+    ]
+
+
+def test_jitter_is_seeded_within_five_percent_and_no_copies(tmp_path):
+    a = vcv_set.plan_vcv_set("b,d,g", "a,i,u", tmp_path, repetitions=4, jitter_seed=9)
+    b = vcv_set.plan_vcv_set("b,d,g", "a,i,u", tmp_path, repetitions=4, jitter_seed=9)
+    c = vcv_set.plan_vcv_set("b,d,g", "a,i,u", tmp_path, repetitions=4, jitter_seed=10)
+    factors = [t.rate_factor for t in a]
+    assert factors == [t.rate_factor for t in b] != [t.rate_factor for t in c]
+    assert all(0.95 <= f <= 1.05 for f in factors) and len(set(factors)) == len(factors)
+    assert all(t.copy_of is None for t in a)
+    assert min(factors) < 0.98 and max(factors) > 1.02  # the range is used
+
+
+@pytest.mark.parametrize(
+    ("consonants", "vowels", "reps", "message"),
+    [
+        ("b,x", "a", 1, "'x' .* is not a shorthand phoneme"),
+        ("", "a", 1, "no consonants given"),
+        ("b,b", "a", 1, "lists one twice"),
+        ("b", "a", 0, "--repetitions 0"),
+    ],
+)
+def test_bad_sets_fail_before_rendering(tmp_path, consonants, vowels, reps, message):
+    with pytest.raises(LipstimError, match=message):
+        vcv_set.plan_vcv_set(consonants, vowels, tmp_path, repetitions=reps)
+
+
+def fake_render(calls):
+    """Writes what render_stimulus writes (video, tracks, TextGrid, sidecar), from the
+    settings it is given, so the set logic can be tested without OpenGL."""
+
+    def render(text, out, settings, face=None, progress=None):
+        out = Path(out)
+        stem = out.with_suffix("")
+        calls.append((text, out.name, settings.rate))
+        out.write_bytes(f"video {text} {settings.rate}".encode())
+        stem.with_name(stem.name + ".tracks.csv").write_text("time,jaw_deg\n0.0,0.0\n")
+        stem.with_name(stem.name + ".TextGrid").write_text("tg")
+        from stimuli.encode.files import sha256
+
+        files = {
+            "video": out.name,
+            "tracks": stem.name + ".tracks.csv",
+            "textgrid": stem.name + ".TextGrid",
+        }
+        sidecar = {
+            "format": "lipstim-stimulus/1",
+            "input": text,
+            "model": {"speaking_rate": settings.rate},
+            "files": files,
+            "sha256": {n: sha256(out.parent / n) for n in files.values()},
+        }
+        stem.with_suffix(".json").write_text(json.dumps(sidecar))
+        return sidecar
+
+    return render
+
+
+def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
+    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=2)
+    paths = vcv_set.render_vcv_set(tokens, Settings())
+    assert calls == [("a/b/a", "a-b-a_r1.mp4", 1.0)]  # rendered once
+    r1, r2 = (json.loads(p.read_text()) for p in paths)
+    assert (tmp_path / "a-b-a_r2.mp4").read_bytes() == (tmp_path / "a-b-a_r1.mp4").read_bytes()
+    assert r2["files"] == {
+        "video": "a-b-a_r2.mp4",
+        "tracks": "a-b-a_r2.tracks.csv",
+        "textgrid": "a-b-a_r2.TextGrid",
+    }
+    assert set(r2["sha256"]) == set(r2["files"].values())
+    assert list(r2["sha256"].values()) == list(r1["sha256"].values())
+    assert r2["design"]["copy_of"] == "a-b-a_r1.mp4" and r2["design"]["repetition"] == 2
+    assert r1["design"] == {
+        "set": "vcv",
+        "token": "aba",
+        "consonant": "b",
+        "vowel": "a",
+        "repetition": 1,
+        "repetitions": 2,
+    }
+
+
+def test_jittered_repetitions_render_at_their_recorded_rates(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
+    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=3, jitter_seed=4)
+    paths = vcv_set.render_vcv_set(tokens, Settings(rate=1.2))
+    assert len(calls) == 3
+    for (_, _, rate), p in zip(calls, paths, strict=True):
+        design = json.loads(p.read_text())["design"]
+        assert design["jitter"]["seed"] == 4
+        assert rate == pytest.approx(1.2 * design["jitter"]["rate_factor"], abs=1e-6)
+        assert abs(rate / 1.2 - 1) <= 0.05
+
+
+# -- validation rules on constructed sidecars ----------------------------------------------
+
+
+def sidecar(tmp_path, name, phonemes, aperture, tracks=None):
+    fps = 10
+    n = len(aperture)
+    files = {"video": f"{name}.mp4"}
+    (tmp_path / f"{name}.mp4").write_bytes(b"v")
+    if tracks is not None:
+        rows = "\n".join(f"{k / fps!r},{v!r}" for k, v in enumerate(tracks))
+        (tmp_path / f"{name}.tracks.csv").write_text("time,lip_closure\n" + rows + "\n")
+        files["tracks"] = f"{name}.tracks.csv"
+    from stimuli.encode.files import sha256
+
+    sc = {
+        "format": "lipstim-stimulus/1",
+        "input": name,
+        "fps": f"{fps}/1",
+        "frame_count": n,
+        "duration_s": n / fps,
+        "phonemes": [{"symbol": s, "start": a, "end": b} for s, a, b in phonemes],
+        "files": files,
+        "sha256": {f: sha256(tmp_path / f) for f in files.values()},
+    }
+    if aperture is not None and tracks is None:
+        sc["measures"] = {"lip_aperture_mm": aperture}
+    path = tmp_path / f"{name}.json"
+    path.write_text(json.dumps(sc))
+    return path
+
+
+ABA = [("sil", 0, 0.2), ("AA1", 0.2, 0.5), ("B", 0.5, 0.7), ("AA1", 0.7, 1.0)]
+
+
+def checks_by_rule(record):
+    return {(c["rule"], c.get("phoneme")): c for c in record["checks"]}
+
+
+def test_a_bilabial_that_never_closes_fails(tmp_path):
+    #            sil   sil  AA1          B          AA1
+    aperture = [0, 0, 5, 12, 9, 2.0, 1.5, 6, 12, 7]
+    rec = validate_stimulus(sidecar(tmp_path, "aba", ABA, aperture))
+    c = checks_by_rule(rec)[("bilabial_closure", "B")]
+    assert c["value"] == 1.5 and c["frames"] == [5, 6] and c["passed"] is False
+    assert rec["status"] == "fail"
+
+
+def test_an_open_vowel_that_barely_opens_fails_and_a_good_token_passes(tmp_path):
+    bad = validate_stimulus(sidecar(tmp_path, "small", ABA, [0, 0, 3, 6, 5, 0, 0, 4, 7, 2]))
+    vowels = [c for c in bad["checks"] if c["rule"] == "open_vowel"]
+    assert [c["value"] for c in vowels] == [6.0, 7.0] and not any(c["passed"] for c in vowels)
+    good = validate_stimulus(sidecar(tmp_path, "good", ABA, [0, 0, 5, 12, 9, 0, 0.2, 9, 12, 7]))
+    assert good["status"] == "pass"
+
+
+def test_lips_closing_on_d_is_a_warning(tmp_path):
+    ada = [("sil", 0, 0.2), ("AA1", 0.2, 0.5), ("D", 0.5, 0.7), ("AA1", 0.7, 1.0)]
+    rec = validate_stimulus(sidecar(tmp_path, "ada", ada, [0, 0, 5, 12, 9, 0, 0, 9, 12, 7]))
+    assert checks_by_rule(rec)[("no_closure_on_lingual", "D")]["passed"] is False
+    assert rec["status"] == "warning"
+
+
+def test_without_measures_closure_comes_from_the_tracks(tmp_path):
+    rec = validate_stimulus(
+        sidecar(tmp_path, "aba", ABA, [0] * 10, tracks=[0, 0, 0, 0, 0.5, 1, 1, 0.5, 0, 0])
+    )
+    c = checks_by_rule(rec)[("bilabial_closure", "B")]
+    assert c["source"] == "tracks.lip_closure" and c["passed"] is True
+    assert checks_by_rule(rec)[("open_vowel", "AA1")]["passed"] is None  # not checked
+
+
+def test_a_changed_file_fails_its_checksum(tmp_path):
+    path = sidecar(tmp_path, "aba", ABA, [0, 0, 5, 12, 9, 0, 0, 9, 12, 7])
+    (tmp_path / "aba.mp4").write_bytes(b"changed")
+    rec = validate_stimulus(path)
+    assert checks_by_rule(rec)[("sha256:aba.mp4", None)]["passed"] is False
+    assert rec["status"] == "fail"
