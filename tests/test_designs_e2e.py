@@ -261,3 +261,39 @@ def test_videos_play_in_headless_chromium_with_the_recorded_durations(vcv):
     for v in result["videos"]:
         assert v["error"] is None
         assert v["browser_s"] == pytest.approx(v["expected_s"], abs=1e-3)
+
+
+def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
+    from stimuli.designs.decode import iter_frames
+    from stimuli.designs.degrade import light_stats
+    from stimuli.designs.light import to_linear
+
+    out = tmp_path / "eq"
+    proc = run_lipstim(
+        "degrade",
+        vcv / "aba.mp4",
+        vcv / "ada.mp4",
+        "--equalise-target",
+        "0.05,0.9",
+        "--equalise",
+        "--condition",
+        "eq",
+        "-o",
+        out,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for name in ("aba", "ada"):
+        mean, rms = light_stats(to_linear(f, "bt709") for f in iter_frames(out / f"{name}.mp4"))
+        assert mean == pytest.approx(0.05, rel=0.03) and rms == pytest.approx(0.9, rel=0.03)
+    assert {r["condition"] for r in read_csv(out / "conditions.csv")} == {"eq"}
+    record = json.loads((out / "equalisation.json").read_text())
+    assert record["target_mean"] == 0.05 and record["target_mean_from"] == "given"
+
+
+@pytest.mark.parametrize("command", ["vcv", "degrade", "review"])
+def test_design_commands_teach_by_example(command):
+    proc = run_lipstim(command, "--help")
+    assert proc.returncode == 0 and "example" in proc.stdout
+    assert f"lipstim {command} " in proc.stdout
+    if command == "degrade":
+        assert "bandpass" in proc.stdout and "cycles per face" in proc.stdout

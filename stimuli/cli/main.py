@@ -234,7 +234,19 @@ def _design_commands(sub, common) -> None:
     p.add_argument(
         "--equalise",
         action="store_true",
-        help="finally match mean luminance and RMS contrast across the videos (set averages)",
+        help="finally match mean luminance and RMS contrast across the videos",
+    )
+    p.add_argument(
+        "--equalise-target",
+        metavar="MEAN,RMS",
+        help="targets for --equalise: mean relative luminance and RMS contrast "
+        "(default: the set's averages)",
+    )
+    p.add_argument(
+        "--equalise-per",
+        choices=("stimulus", "frame"),
+        default="stimulus",
+        help="one mapping per video (default; keeps its changes over time) or per frame",
     )
     p.add_argument("--condition", help="condition label for the trial lists (default: the names)")
     p.add_argument(
@@ -410,12 +422,21 @@ def _degrade(args) -> int:
         raise LipstimError("two input videos share a file name; degrade them into two folders")
     outs = [args.output / v.name for v in args.videos]
     if args.equalise:
-        equalise_set(args.videos, args.output, before=specs)
+        target = (None, None)
+        if args.equalise_target:
+            target = _equalise_target(args.equalise_target)
+        equalise_set(
+            args.videos,
+            args.output,
+            before=specs,
+            target_mean=target[0],
+            target_rms=target[1],
+            per=args.equalise_per,
+            condition=args.condition,
+        )
     else:
         for v, out in zip(args.videos, outs, strict=True):
             degrade_video(v, out, specs, condition=args.condition)
-    if args.condition and args.equalise:
-        _relabel(outs, args.condition)
     if not args.no_review:
         return _review_folder(args.output, outs, 0, 0, args.quiet)
     if not args.quiet:
@@ -423,14 +444,18 @@ def _degrade(args) -> int:
     return 0
 
 
-def _relabel(videos, condition: str) -> None:
-    from stimuli.encode.files import write_atomic
-
-    for v in videos:
-        path = v.with_suffix(".json")
-        sidecar = json.loads(path.read_text(encoding="utf-8"))
-        sidecar["condition"] = condition
-        write_atomic(path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+def _equalise_target(text: str) -> tuple[float, float]:
+    problem = LipstimError(
+        f"--equalise-target '{text}': write MEAN,RMS, e.g. 0.2,0.35 "
+        "(mean relative luminance in (0, 1], RMS contrast >= 0)"
+    )
+    try:
+        mean, rms = (float(v) for v in text.split(","))
+    except ValueError:
+        raise problem from None
+    if not (0 < mean <= 1 and rms >= 0):
+        raise problem
+    return mean, rms
 
 
 def _review_folder(folder: Path, videos, lists: int, seed: int, quiet: bool) -> int:

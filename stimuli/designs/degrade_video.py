@@ -174,7 +174,8 @@ def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, c
     sidecar.setdefault("encoding", {})
     sidecar["encoding"] = {**sidecar["encoding"], "crf": crf, "transfer": TRANSFER}
     if info.has_audio:
-        sidecar["audio"] = "not carried (lipstim degrade does not re-mux audio yet)"
+        sidecar["audio"] = "not carried (degrade_video does not re-mux audio yet)"
+        sidecar.pop("audio_offset_ms", None)
     sidecar["files"] = files
     sidecar["sha256"] = {name: sha256(out_mp4.parent / name) for name in files.values()}
     write_atomic(
@@ -191,6 +192,7 @@ def equalise_set(
     target_rms: float | None = None,
     per: str = "stimulus",
     crf: int | None = None,
+    condition: str | None = None,
 ) -> dict:
     """Equalise mean luminance and RMS contrast across a set of videos.
 
@@ -227,7 +229,12 @@ def equalise_set(
     for v, st in zip(videos, stats, strict=True):
         out = out_dir / v.name
         sc = degrade_video(
-            v, out, [*before, eq], crf=crf, source_stats=st if per == "stimulus" else None
+            v,
+            out,
+            [*before, eq],
+            crf=crf,
+            condition=condition,
+            source_stats=st if per == "stimulus" else None,
         )
         decoded = (to_linear(f, TRANSFER) for f in iter_frames(out))
         if per == "stimulus":
