@@ -103,9 +103,9 @@ def test_videos_are_what_their_sidecars_and_lists_say(vcv):
     assert timeline["timeline"][0]["choices"] == ["b", "d"]
     for k in (1, 2):
         lst = read_csv(vcv / "lists" / f"list_0{k}.csv")
-        assert all((vcv / "lists" / r["stimulus"]).is_file() for r in lst)
+        assert all((vcv / r["stimulus"]).is_file() for r in lst)
     firsts = {read_csv(vcv / "lists" / f"list_0{k}.csv")[0]["stimulus"] for k in (1, 2)}
-    assert firsts == {"../aba.mp4", "../ada.mp4"}  # each stimulus first once
+    assert firsts == {"aba.mp4", "ada.mp4"}  # each stimulus first once
 
 
 def test_validation_agrees_with_the_measured_apertures(vcv):

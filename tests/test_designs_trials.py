@@ -110,10 +110,10 @@ def test_trial_lists_parse_and_reference_existing_files(stimset, tmp_path):
 
     for k in range(1, 8):
         lst = read_csv(folder / "lists" / f"list_{k:02d}.csv")
-        assert sorted(r["stimulus"] for r in lst) == sorted("../" + r["stimulus"] for r in rows)
+        assert sorted(r["stimulus"] for r in lst) == sorted(r["stimulus"] for r in rows)
         assert [int(r["order"]) for r in lst] == list(range(1, 8))
         for r in lst:
-            assert (folder / "lists" / r["stimulus"]).is_file()
+            assert (folder / r["stimulus"]).is_file()  # relative to the set folder
         tl = json.loads((folder / "lists" / f"list_{k:02d}.json").read_text())
         assert [t["stimulus"][0] for t in tl["timeline"]] == [r["stimulus"] for r in lst]
     positions = Counter()

@@ -21,6 +21,7 @@ so (``audio: "not carried"``) when the input had one.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
@@ -142,7 +143,8 @@ def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, c
         "clipped_fraction": round(chain.clipped_fraction(), 8),
         "frame_size": {"width": chain.out_size[0], "height": chain.out_size[1]},
     }
-    derived = {"video": str(in_mp4), "sha256": sha256(in_mp4)}
+    rel = os.path.relpath(in_mp4.resolve(), out_mp4.parent.resolve())
+    derived = {"video": Path(rel).as_posix(), "sha256": sha256(in_mp4)}
     files = {"video": out_mp4.name}
     if source is not None:
         sidecar = dict(source)

@@ -15,6 +15,9 @@ For a folder ``DIR`` of stimuli it writes, atomically:
   face, blending, speaking rate, degradations, the video's sha256);
 * optionally ``DIR/lists/list_NN.csv`` and ``list_NN.json``: counterbalanced orders
   (:func:`counterbalanced_orders`), and ``DIR/lists/lists.json`` saying how they were made.
+
+Every path in every one of these files is relative to ``DIR`` (the lists' too), so an
+experiment placed in ``DIR`` can use any of them as they are.
 """
 
 from __future__ import annotations
@@ -336,14 +339,15 @@ def write_trial_lists(
         for k, order in enumerate(orders, start=1):
             name = f"list_{k:0{width}d}"
             chosen = [stimuli[i] for i in order]
-            # paths stay relative to the list file's own folder
-            listed = [dict(condition_row(s, folder), order=j + 1) for j, s in enumerate(chosen)]
+            # paths stay relative to the set folder, as in conditions.csv: the experiment
+            # (a .psyexp or an HTML page) sits there and picks one list
+            listed = [dict(condition_row(s, base), order=j + 1) for j, s in enumerate(chosen)]
             written[name] = write_atomic(
                 folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS))
             )
             write_atomic(
                 folder / f"{name}.json",
-                json.dumps(jspsych_timeline(chosen, folder), indent=2) + "\n",
+                json.dumps(jspsych_timeline(chosen, base), indent=2) + "\n",
             )
         summary = {
             "format": "lipstim-lists/1",
