@@ -91,12 +91,16 @@ def frames_at(path: str | Path, indices) -> dict[int, np.ndarray]:
     wanted = set(int(i) for i in indices)
     out = {}
     count = 0
-    for n, frame in enumerate(iter_frames(path)):
-        count = n + 1
-        if n in wanted:
-            out[n] = frame
-            if len(out) == len(wanted):
-                break
+    frames = iter_frames(path)
+    try:
+        for n, frame in enumerate(frames):
+            count = n + 1
+            if n in wanted:
+                out[n] = frame
+                if len(out) == len(wanted):
+                    break
+    finally:
+        frames.close()  # closes the container now, not when the generator is collected
     missing = sorted(wanted - set(out))
     if missing:
         raise LipstimError(f"{path} has no frame {missing[0]} (it has {count} frames)")

@@ -6,7 +6,8 @@
 * names are stable and readable: ``aba.mp4`` (vowel, consonant, vowel as shorthand), or with
   ``repetitions > 1`` ``a-b-a_r1.mp4``, ``a-b-a_r2.mp4``, ...;
 * repetitions are identical (byte copies of the first rendering, since rendering is
-  deterministic; the sidecar says ``design.copy_of``) unless a jitter seed is given: then
+  deterministic; the sidecar says ``design.copy_of``; with PNG frames each repetition is
+  rendered, since the frames carry their stimulus's name) unless a jitter seed is given: then
   every token's speaking rate is multiplied by a factor drawn uniformly from
   [1 - 0.05, 1 + 0.05] by ``numpy.random.default_rng(SeedSequence([seed, vowel, consonant,
   repetition]))`` (indices in the order given), recorded under ``design.jitter``;
@@ -155,6 +156,8 @@ def render_vcv_set(
     face = load_face(settings.face)
     paths = []
     for t in tokens:
+        if t.copy_of is not None and settings.frames:
+            t = replace(t, copy_of=None)  # PNG frames carry their stimulus's name: render
         if t.copy_of is not None:
             path = _copy(t)
         else:
