@@ -3,7 +3,8 @@
 * :func:`contact_sheet`: one PNG per stimulus, a row of key frames, one per phoneme, each
   the frame on screen at the phoneme's midpoint (frame ``floor(mid * fps)``, since frame n
   is shown from n / fps to (n + 1) / fps), labelled with the phoneme, the time and the frame
-  number (Pillow), converted from the video's BT.709 code values to sRGB through linear light;
+  number (Pillow), converted from the video's BT.709 code values to sRGB through linear light
+  (frames narrower than 160 px, e.g. mouth crops, are enlarged by whole pixels);
 * :func:`track_plot`: the jaw angle, the active muscle tracks and the measured lip aperture
   against time, over the phoneme tier (matplotlib, its Agg canvas only: no pyplot state);
 * :func:`index_page`: ``index.html`` with every video embedded (``<video controls
@@ -33,7 +34,8 @@ from stimuli.encode.files import write_atomic
 from stimuli.encode.frames import write_png
 
 REVIEW_DIR = "review"
-TILE_MAX_WIDTH = 320
+TILE_MAX_WIDTH = 320  # larger frames are scaled down to this
+TILE_MIN_WIDTH = 160  # smaller ones are enlarged by whole pixels to at least this
 
 
 def key_frames(sidecar: dict) -> list[tuple[int, dict]]:
@@ -60,13 +62,20 @@ def contact_sheet(video: str | Path, sidecar: dict, out_png: str | Path) -> Path
     keys = key_frames(sidecar)
     frames = frames_at(video, [n for n, _ in keys])
     h, w = next(iter(frames.values())).shape[:2]
-    scale = min(1.0, TILE_MAX_WIDTH / w)
-    tw, th = max(1, round(w * scale)), max(1, round(h * scale))
-    label_h = max(16, th // 6)
-    font = _font(max(10, label_h * 2 // 3))
+    if w < TILE_MIN_WIDTH:  # small (cropped) frames: whole-pixel enlargement, room for labels
+        k = math.ceil(TILE_MIN_WIDTH / w)
+        tw, th, resample = w * k, h * k, Image.Resampling.NEAREST
+    else:
+        scale = min(1.0, TILE_MAX_WIDTH / w)
+        tw, th = max(1, round(w * scale)), max(1, round(h * scale))
+        resample = Image.Resampling.LANCZOS
+    label_h = 20
+    font = _font(13)
     title_h = label_h + 4
     pad = 4
-    sheet = Image.new("RGB", (pad + len(keys) * (tw + pad), title_h + th + label_h + pad), "white")
+    sheet = Image.new(
+        "RGB", (pad + len(keys) * (tw + pad), title_h + th + 2 * label_h + pad), "white"
+    )
     draw = ImageDraw.Draw(sheet)
     title = f"{Path(video).name}   {sidecar.get('input', '')}   {sidecar.get('fps', '')} fps"
     draw.text((pad, 2), title, fill="black", font=font)
@@ -74,11 +83,12 @@ def contact_sheet(video: str | Path, sidecar: dict, out_png: str | Path) -> Path
         srgb = to_code(to_linear(frames[n], "bt709"), "srgb")
         tile = Image.fromarray(srgb)
         if (tw, th) != (w, h):
-            tile = tile.resize((tw, th), Image.Resampling.LANCZOS)
+            tile = tile.resize((tw, th), resample)
         x = pad + i * (tw + pad)
         sheet.paste(tile, (x, title_h))
-        label = f"{seg['symbol']}  {0.5 * (seg['start'] + seg['end']):.3f} s  #{n}"
-        draw.text((x + 2, title_h + th + 2), label, fill="black", font=font)
+        draw.text((x + 2, title_h + th + 2), seg["symbol"], fill="black", font=font)
+        when = f"{0.5 * (seg['start'] + seg['end']):.3f} s  frame {n}"
+        draw.text((x + 2, title_h + th + 2 + label_h), when, fill="dimgray", font=font)
     meta = {
         "lipstim:stimulus": Path(video).name,
         "lipstim:key_frames": ",".join(str(n) for n, _ in keys),
