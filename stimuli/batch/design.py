@@ -1,0 +1,542 @@
+"""Experiment design files (TOML): factors and levels, fixed settings, exclusions, naming, outputs.
+
+A design expands into a list of :class:`StimulusSpec`, one per combination of factor levels
+that no ``[[exclude]]`` table removes, in a fixed order (the first factor written varies
+slowest).  Every stimulus has an id made from its levels by ``[naming] id``; the same design
+always gives the same ids.  Nothing in a design is executed: values are checked against the
+table :data:`PARAMS`, which is also the one place that maps a design key to a
+:class:`~stimuli.designs.stimulus.Settings` field.
+
+See ``stimuli/batch/data/example.toml`` (``lipstim batch --example``) and ``docs/batch.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import math
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from stimuli.designs.stimulus import Settings
+from visemes.datafiles import DataTable, load_table
+from visemes.errors import LipstimError
+
+SECTIONS = ("experiment", "factors", "settings", "exclude", "naming", "outputs")
+SPEECH = ("consonant", "vowel", "text")  # design keys that build the input text
+SAFE_PART = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
+PLACEHOLDER = re.compile(r"\{([^{}]*)\}")
+X264_PRESETS = (
+    "ultrafast",
+    "superfast",
+    "veryfast",
+    "faster",
+    "fast",
+    "medium",
+    "slow",
+    "slower",
+    "veryslow",
+)
+VIDEO_FORMATS = ("mp4",)  # render_stimulus writes H.264 MP4; add "webm" when it lands
+RESERVED_IDS = ("batch-report", "batch-design")
+
+
+class Bad(ValueError):
+    """A value that a parser rejects; the message says what is allowed."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a value parser may need: the design file's folder (for relative face paths)."""
+
+    base_dir: Path
+
+
+@dataclass(frozen=True)
+class Param:
+    """One design key: how to check a value, which Settings field it sets, how it names files.
+
+    ``field`` is the :class:`Settings` field (``None`` for the keys that build the input
+    text); ``token`` turns a checked value into the text used for ``{key}`` in naming
+    patterns; ``part`` is this key's piece of the default id when it varies.
+    """
+
+    key: str
+    field: str | None
+    parse: Callable[[Any, Context], Any]
+    token: Callable[[Any], str]
+    part: str
+
+
+# --- value parsers ---------------------------------------------------------------------------
+
+
+def _letters(vowels: bool) -> list[str]:
+    from visemes.inventory import load_inventory
+    from visemes.shorthand import shorthand_table
+
+    inventory = load_inventory()
+    return sorted(k for k, v in shorthand_table().items() if inventory[v].is_vowel == vowels)
+
+
+def _string(value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise Bad(f"must be a non-empty string, got {value!r}")
+    return value.strip()
+
+
+def _choice(value: Any, allowed: list[str], what: str) -> str:
+    text = _string(value)
+    if text not in allowed:
+        raise Bad(f"{text!r} is not a {what}; allowed: {', '.join(allowed)}")
+    return text
+
+
+def _number(value: Any, lo: float, hi: float) -> int | float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise Bad(f"must be a number in {lo:g}..{hi:g}, got {value!r}")
+    if not lo <= value <= hi:
+        raise Bad(f"{value:g} is outside the allowed range {lo:g}..{hi:g}")
+    return value
+
+
+def _consonant(value, ctx):
+    return _choice(_string(value).lower(), _letters(vowels=False), "shorthand consonant")
+
+
+def _vowel(value, ctx):
+    return _choice(_string(value).lower(), _letters(vowels=True), "shorthand vowel")
+
+
+def _text(value, ctx):
+    from visemes.parse import segments_from_input
+
+    text = _string(value)
+    try:
+        segments_from_input(text)
+    except LipstimError as exc:
+        raise Bad(f"{text!r} cannot be read: {exc}") from None
+    return text
+
+
+def _view(value, ctx):
+    views = list(load_table("stimuli.render", "views").section("views"))
+    return _choice(value, views, "view")
+
+
+def _fps(value, ctx):
+    from coarticulation.timebase import fps_string, parse_fps
+
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        raise Bad(f"must be a frame rate such as 25, 30 or \"30000/1001\", got {value!r}")
+    try:
+        return fps_string(parse_fps(value))
+    except LipstimError as exc:
+        raise Bad(f"{exc} (write fractions in quotes: \"30000/1001\")") from None
+
+
+def _fps_token(value: str) -> str:
+    num, den = value.split("/")
+    return num if den == "1" else f"{num}-{den}"
+
+
+def _rate(value, ctx):
+    return float(_number(value, 0.25, 4.0))
+
+
+def _size(value, ctx):
+    how = 'must be [WIDTH, HEIGHT] or "WIDTHxHEIGHT", both even, 16..8192'
+    if isinstance(value, str):
+        try:
+            value = [int(v) for v in value.lower().split("x")]
+        except ValueError:
+            raise Bad(f"{how}, got {value!r}") from None
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise Bad(f"{how}, got {value!r}")
+    w, h = value
+    if not (16 <= w <= 8192 and 16 <= h <= 8192) or w % 2 or h % 2:
+        raise Bad(f"{how} (H.264 yuv420p needs even sizes), got {w}x{h}")
+    return (w, h)
+
+
+def _offset(value, ctx):
+    return _number(value, -10000, 10000)
+
+
+def _name(value, ctx):
+    text = _string(value)
+    if not SAFE_PART.match(text):
+        raise Bad(f"{text!r} must be a name of letters, digits and . _ + -")
+    return text
+
+
+def _face(value, ctx):
+    text = _string(value)
+    if "/" in text or text.endswith(".toml"):
+        path = Path(text)
+        path = path if path.is_absolute() else ctx.base_dir / path
+        if not path.is_file():
+            raise Bad(f"face file {str(path)!r} does not exist (relative paths start at the design file's folder)")
+        return str(path.resolve())
+    shipped = sorted(
+        p.name.removesuffix(".toml")
+        for p in resources.files("stimuli.face").joinpath("data").iterdir()
+        if p.name.endswith(".toml")
+    )
+    return _choice(text, shipped, "shipped face (or give a path to a .toml)")
+
+
+def _method(value, ctx):
+    from coarticulation.blending import methods
+
+    return _choice(value, list(methods()), "blending method")
+
+
+def _crf(value, ctx):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise Bad(f"must be an integer 0..51, got {value!r}")
+    return int(_number(value, 0, 51))
+
+
+def _preset(value, ctx):
+    return _choice(value, list(X264_PRESETS), "x264 preset")
+
+
+def _plain(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _face_token(value: str) -> str:
+    return Path(value).stem if "/" in value else value
+
+
+# The one table from design keys to Settings fields.  A key whose field Settings does not have
+# (yet) is accepted by the schema and rejected, when used, with "not supported by this version".
+PARAMS: tuple[Param, ...] = (
+    Param("consonant", None, _consonant, str, "{vcv}"),
+    Param("vowel", None, _vowel, str, "{vcv}"),
+    Param("text", None, _text, lambda t: t.replace("/", "").replace(" ", "-"), "{text}"),
+    Param("view", "view", _view, str, "{view}"),
+    Param("fps", "fps", _fps, _fps_token, "{fps}fps"),
+    Param("rate", "rate", _rate, _plain, "rate{rate}"),
+    Param("size", "size", _size, lambda s: f"{s[0]}x{s[1]}", "{size}"),
+    Param("audio_offset_ms", "audio_offset_ms", _offset, _plain, "av{audio_offset_ms}ms"),
+    Param("degradation", "degradation", _name, str, "{degradation}"),
+    Param("face", "face", _face, _face_token, "{face}"),
+    Param("method", "method", _method, str, "{method}"),
+    Param("crf", "crf", _crf, str, "crf{crf}"),
+    Param("preset", "preset", _preset, str, "{preset}"),
+)
+
+
+def params() -> dict[str, Param]:
+    """The design keys by name (a fresh dict)."""
+    return {p.key: p for p in PARAMS}
+
+
+def settings_fields() -> set[str]:
+    """The fields of this version's :class:`Settings`."""
+    return {f.name for f in dataclasses.fields(Settings)}
+
+
+# --- the expanded design ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StimulusSpec:
+    """One stimulus of a design: where it goes, what it says and how it is rendered."""
+
+    id: str
+    folder: str  # POSIX path below the output folder, "" for the top
+    text: str
+    levels: dict[str, Any]  # the factor levels of this stimulus (design keys -> values)
+    settings: Settings
+
+    @property
+    def stem(self) -> str:
+        """``folder/id`` (or ``id``): the output path without suffix, below the output folder."""
+        return f"{self.folder}/{self.id}" if self.folder else self.id
+
+
+@dataclass(frozen=True)
+class Design:
+    """A checked, expanded design file."""
+
+    origin: str
+    sha256: str
+    raw: bytes
+    name: str
+    description: str
+    factors: dict[str, list]
+    fixed: dict[str, Any]
+    stimuli: list[StimulusSpec]
+    excluded: int
+    video: str
+    trial_lists: bool | dict  # False, True (hook defaults) or the hook's options
+
+
+def _tokens(spec_values: Mapping[str, Any], index: int, total: int) -> dict[str, str]:
+    table = params()
+    out = {key: table[key].token(v) for key, v in spec_values.items() if key in table}
+    if "consonant" in spec_values:
+        vowel = spec_values.get("vowel", "a")
+        out["vcv"] = f"{vowel}{spec_values['consonant']}{vowel}"
+        out.setdefault("vowel", vowel)
+    out["index"] = str(index).zfill(len(str(total)))
+    return {k: re.sub(r"[^A-Za-z0-9._+-]+", "-", v).strip("-.") or "x" for k, v in out.items()}
+
+
+def _fill(table: DataTable, key: str, pattern: str, tokens: dict[str, str]) -> str:
+    def sub(m):
+        name = m.group(1)
+        if name not in tokens:
+            raise table.error(
+                key, f"unknown placeholder {{{name}}}; allowed: "
+                + ", ".join("{" + t + "}" for t in sorted(tokens))
+            )
+        return tokens[name]
+
+    return PLACEHOLDER.sub(sub, pattern)
+
+
+def _default_id(factors: dict[str, list], fixed: dict[str, Any]) -> str:
+    table = params()
+    head = "{text}" if "text" in factors or "text" in fixed else "{vcv}"
+    parts = [head] + [
+        table[k].part for k, levels in factors.items() if k not in SPEECH and len(levels) > 1
+    ]
+    return "_".join(parts)
+
+
+def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str]):
+    """``[outputs]`` -> (video format, Settings overrides, trial-list option)."""
+    allowed = ("video", "frames", "audio", "trial_lists", "degradations")
+    for key in outputs:
+        if key not in allowed:
+            raise table.error(f"outputs.{key}", f"unknown output; allowed: {', '.join(allowed)}")
+    video = outputs.get("video", "mp4")
+    if video not in VIDEO_FORMATS:
+        raise table.error(
+            "outputs.video", f"{video!r} is not supported by this version; allowed: {', '.join(VIDEO_FORMATS)}"
+        )
+    overrides: dict[str, Any] = {}
+    frames = outputs.get("frames", False)
+    if frames is True or frames == "png":
+        overrides["frames"] = True
+    elif isinstance(frames, str) and frames:
+        if "frame_format" not in fields:
+            raise table.error(
+                "outputs.frames",
+                f"frame format {frames!r} is not supported by this version; allowed: false, true, \"png\"",
+            )
+        overrides.update(frames=True, frame_format=frames)
+    elif frames is not False:
+        raise table.error("outputs.frames", f'must be false, true or "png", got {frames!r}')
+    audio = outputs.get("audio", False)
+    if not isinstance(audio, bool):
+        raise table.error("outputs.audio", f"must be true or false, got {audio!r}")
+    if audio:
+        if "audio" not in fields:
+            raise table.error(
+                "outputs.audio", "audio output is not supported by this version; set it to false"
+            )
+        overrides["audio"] = True
+    if "degradations" in outputs:
+        raise table.error(
+            "outputs.degradations",
+            "degradations are a factor: write degradation = [...] under [factors] instead",
+        )
+    trial_lists = outputs.get("trial_lists", True)
+    if not isinstance(trial_lists, bool | Mapping):
+        raise table.error("outputs.trial_lists", "must be true, false or a table of options")
+    if trial_lists is not True and trial_lists is not False:
+        trial_lists = dict(trial_lists)
+    if outputs.get("trial_lists") not in (None, False):
+        from stimuli.batch.hooks import trial_list_writer
+
+        if trial_list_writer() is None:
+            raise table.error(
+                "outputs.trial_lists",
+                "trial lists are not supported by this version (no "
+                "stimuli.designs.trials.write_trial_lists); remove the key or set it to false",
+            )
+    return video, overrides, trial_lists
+
+
+def _levels(table: DataTable, where: str, key: str, value: Any, ctx: Context) -> Any:
+    table_of = params()
+    try:
+        return table_of[key].parse(value, ctx)
+    except Bad as exc:
+        raise table.error(where, str(exc)) from None
+
+
+def load_design(path: str | Path) -> Design:
+    """Read, check and expand a design file.
+
+    Raises :class:`LipstimError` citing the file and key, with the allowed values, for any
+    unknown section, key, factor, level, placeholder or output, and for duplicate ids.
+    """
+    path = Path(path)
+    table = load_table("stimuli.batch", path)
+    raw = path.read_bytes() if path.is_file() else b""
+    data = table.data
+    ctx = Context(path.resolve().parent)
+    keys = params()
+    fields = settings_fields()
+    for section in data:
+        if section not in SECTIONS:
+            raise table.error(section, f"unknown section; allowed: {', '.join(SECTIONS)}")
+    for section in ("experiment", "factors", "settings", "naming", "outputs"):
+        if section in data and not isinstance(data[section], Mapping):
+            raise table.error(section, "must be a table, e.g. [" + section + "]")
+    experiment = data.get("experiment", {})
+    for key in experiment:
+        if key not in ("name", "description"):
+            raise table.error(f"experiment.{key}", "unknown key; allowed: name, description")
+    name = experiment.get("name", path.stem)
+    if not isinstance(name, str):
+        raise table.error("experiment.name", "must be a string")
+
+    def check_key(where: str, key: str) -> None:
+        if key not in keys:
+            raise table.error(where, f"unknown factor or setting; allowed: {', '.join(keys)}")
+        field = keys[key].field
+        if field is not None and field not in fields:
+            raise table.error(
+                where,
+                f"factor {key} is not supported by this version of lipstim (its renderer has "
+                f"no '{field}' setting); remove it or update lipstim",
+            )
+
+    factors: dict[str, list] = {}
+    for key, value in data.get("factors", {}).items():
+        where = f"factors.{key}"
+        check_key(where, key)
+        if not isinstance(value, list) or not value:
+            raise table.error(where, f"must be a non-empty list of levels, e.g. {key} = [...]")
+        levels = [_levels(table, f"{where}[{i}]", key, v, ctx) for i, v in enumerate(value)]
+        for i, level in enumerate(levels):
+            if level in levels[:i]:
+                raise table.error(f"{where}[{i}]", f"level {value[i]!r} is listed twice")
+        factors[key] = levels
+    fixed: dict[str, Any] = {}
+    for key, value in data.get("settings", {}).items():
+        where = f"settings.{key}"
+        check_key(where, key)
+        if key in factors:
+            raise table.error(where, f"{key} is also a factor; keep it in one place")
+        fixed[key] = _levels(table, where, key, value, ctx)
+    if "text" in factors or "text" in fixed:
+        for k in ("consonant", "vowel"):
+            if k in factors or k in fixed:
+                raise table.error(k, "give either text or consonant (with vowel), not both")
+    elif "consonant" not in factors and "consonant" not in fixed:
+        raise table.error(
+            "factors", "the design needs a consonant factor (VCV tokens) or a text factor"
+        )
+
+    exclusions = data.get("exclude", [])
+    if not isinstance(exclusions, list):
+        raise table.error("exclude", "must be an array of tables: [[exclude]]")
+    rules = []
+    for i, rule in enumerate(exclusions):
+        if not isinstance(rule, Mapping) or not rule:
+            raise table.error(f"exclude[{i}]", "must be a table of factor = level(s)")
+        checked = {}
+        for key, value in rule.items():
+            where = f"exclude[{i}].{key}"
+            if key not in factors:
+                raise table.error(where, f"not a factor of this design; factors: {', '.join(factors)}")
+            values = value if isinstance(value, list) else [value]
+            levels = [_levels(table, where, key, v, ctx) for v in values]
+            for v, level in zip(values, levels, strict=True):
+                if level not in factors[key]:
+                    raise table.error(where, f"{v!r} is not a level of {key}; levels: {factors[key]}")
+            checked[key] = levels
+        rules.append(checked)
+
+    naming = data.get("naming", {})
+    for key in naming:
+        if key not in ("id", "folder"):
+            raise table.error(f"naming.{key}", "unknown key; allowed: id, folder")
+    id_pattern = naming.get("id", _default_id(factors, fixed))
+    folder_pattern = naming.get("folder", "")
+    for key, pattern in (("naming.id", id_pattern), ("naming.folder", folder_pattern)):
+        if not isinstance(pattern, str):
+            raise table.error(key, "must be a string pattern such as \"{vcv}_{view}\"")
+    video, overrides, trial_lists = _check_outputs(table, data.get("outputs", {}), fields)
+
+    combos = [
+        dict(zip(factors, values, strict=True)) for values in itertools.product(*factors.values())
+    ]
+    kept = [c for c in combos if not any(all(c[k] in v for k, v in r.items()) for r in rules)]
+    if not kept:
+        raise table.error("exclude", "excludes every stimulus; nothing is left to render")
+    stimuli: list[StimulusSpec] = []
+    seen: dict[str, dict] = {}
+    for index, levels in enumerate(kept, start=1):
+        values = {**fixed, **levels}
+        tokens = _tokens(values, index, len(kept))
+        sid = _fill(table, "naming.id", id_pattern, tokens)
+        if not SAFE_PART.match(sid) or sid in RESERVED_IDS or len(sid) > 120:
+            raise table.error(
+                "naming.id",
+                f"gives {sid!r}, which is not a file name of letters, digits and . _ + - "
+                f"(not starting with . or -, at most 120 characters, not {' or '.join(RESERVED_IDS)})",
+            )
+        folder = _fill(table, "naming.folder", folder_pattern, tokens).strip("/")
+        if folder and (
+            folder_pattern.startswith("/")
+            or not all(SAFE_PART.match(p) for p in folder.split("/"))
+            or any(p.startswith(".") for p in folder.split("/"))
+        ):
+            raise table.error(
+                "naming.folder",
+                f"gives {folder!r}; folders must be relative names of letters, digits and "
+                "_ + - (no absolute paths, no '..', no hidden folders)",
+            )
+        if sid in seen:
+            differ = [k for k in levels if levels[k] != seen[sid][k]]
+            raise table.error(
+                "naming.id",
+                f"gives the same id {sid!r} to two stimuli that differ in "
+                f"{', '.join(differ)}; add " + ", ".join("{" + k + "}" for k in differ)
+                + " to the pattern",
+            )
+        seen[sid] = levels
+        if "text" in values:
+            text = values["text"]
+        else:
+            vowel = values.get("vowel", "a")
+            text = f"{vowel}/{values['consonant']}/{vowel}"
+        settings_kwargs = {keys[k].field: v for k, v in values.items() if keys[k].field}
+        settings = Settings(**{**settings_kwargs, **overrides})
+        stimuli.append(StimulusSpec(sid, folder, text, levels, settings))
+    return Design(
+        origin=table.origin,
+        sha256=hashlib.sha256(raw).hexdigest(),
+        raw=raw,
+        name=name,
+        description=str(experiment.get("description", "")),
+        factors=factors,
+        fixed=fixed,
+        stimuli=stimuli,
+        excluded=len(combos) - len(kept),
+        video=video,
+        trial_lists=trial_lists,
+    )
+
+
+def example_design() -> str:
+    """The commented example design shipped with lipstim (``lipstim batch --example``)."""
+    return resources.files("stimuli.batch").joinpath("data", "example.toml").read_text("utf-8")

@@ -1,0 +1,43 @@
+"""What a finished batch hands on: the trial-list hook.
+
+HOOK: after a batch in which every stimulus is finished, :func:`run_trial_list_hook` calls
+``stimuli.designs.trials.write_trial_lists(out_dir, sidecars, **options)`` if that function
+exists in this installation (it is being written in ``stimuli/designs/``).  ``sidecars`` is
+the list of every stimulus's sidecar dict, in design order, each with one extra key
+``"batch"``: ``{"id", "stem", "levels", "files"}`` (``stem`` and ``files`` relative to
+``out_dir``), so a trial-list writer knows each stimulus's factor levels and paths.
+``options`` is the design's ``[outputs.trial_lists]`` table, if it is a table.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from collections.abc import Callable
+from pathlib import Path
+
+HOOK_MODULE = "stimuli.designs.trials"
+HOOK_FUNCTION = "write_trial_lists"
+
+
+def trial_list_writer() -> Callable | None:
+    """The trial-list writer, imported lazily, or None where this version has none."""
+    try:
+        spec = importlib.util.find_spec(HOOK_MODULE)
+    except ModuleNotFoundError:
+        return None
+    if spec is None:
+        return None
+    return getattr(importlib.import_module(HOOK_MODULE), HOOK_FUNCTION, None)
+
+
+def run_trial_list_hook(out_dir: Path, sidecars: list[dict], option: bool | dict) -> str:
+    """Call the trial-list writer; returns what happened, for the report and summary."""
+    if option is False:
+        return "off (outputs.trial_lists = false)"
+    writer = trial_list_writer()
+    if writer is None:
+        return f"not available in this version (no {HOOK_MODULE}.{HOOK_FUNCTION})"
+    options = option if isinstance(option, dict) else {}
+    writer(Path(out_dir), sidecars, **options)
+    return "written"
