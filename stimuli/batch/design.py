@@ -292,7 +292,7 @@ def _tokens(spec_values: Mapping[str, Any], index: int, total: int) -> dict[str,
         out["vcv"] = f"{vowel}{spec_values['consonant']}{vowel}"
         out.setdefault("vowel", vowel)
     out["index"] = str(index).zfill(len(str(total)))
-    return {k: re.sub(r"[^A-Za-z0-9._+-]+", "-", v).strip("-.") or "x" for k, v in out.items()}
+    return {k: re.sub(r"[^A-Za-z0-9._+-]+", "-", v) or "x" for k, v in out.items()}
 
 
 def _fill(table: DataTable, key: str, pattern: str, tokens: dict[str, str]) -> str:
@@ -306,6 +306,19 @@ def _fill(table: DataTable, key: str, pattern: str, tokens: dict[str, str]) -> s
         return tokens[name]
 
     return PLACEHOLDER.sub(sub, pattern)
+
+
+def _defaults(ctx: Context, fields: set[str]) -> dict[str, Any]:
+    """The checked value of every design key that has a Settings default (for placeholders)."""
+    base = Settings()
+    out = {}
+    for p in PARAMS:
+        if p.field is not None and p.field in fields:
+            try:
+                out[p.key] = p.parse(getattr(base, p.field), ctx)
+            except Bad:
+                continue
+    return out
 
 
 def _default_id(factors: dict[str, list], fixed: dict[str, Any]) -> str:
@@ -476,6 +489,7 @@ def load_design(path: str | Path) -> Design:
             raise table.error(key, "must be a string pattern such as \"{vcv}_{view}\"")
     video, overrides, trial_lists = _check_outputs(table, data.get("outputs", {}), fields)
 
+    defaults = _defaults(ctx, fields)
     combos = [
         dict(zip(factors, values, strict=True)) for values in itertools.product(*factors.values())
     ]
@@ -486,7 +500,7 @@ def load_design(path: str | Path) -> Design:
     seen: dict[str, dict] = {}
     for index, levels in enumerate(kept, start=1):
         values = {**fixed, **levels}
-        tokens = _tokens(values, index, len(kept))
+        tokens = _tokens({**defaults, **values}, index, len(kept))
         sid = _fill(table, "naming.id", id_pattern, tokens)
         if not SAFE_PART.match(sid) or sid in RESERVED_IDS or len(sid) > 120:
             raise table.error(
