@@ -25,13 +25,17 @@ START_METHODS = ("spawn", "forkserver")
 
 
 def _die_with_parent(parent_pid: int) -> None:
-    if sys.platform.startswith("linux"):
+    """Ask Linux to SIGKILL this worker when the batch process dies.
+
+    Only where the batch process is our parent (``spawn``; a ``forkserver`` worker's parent
+    is the fork server).  Elsewhere, and if the parent died before this call, the worker
+    ends at the end of file on its pipe instead.
+    """
+    if sys.platform.startswith("linux") and os.getppid() == parent_pid:
         with contextlib.suppress(Exception):
             import ctypes
 
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
 
 
 def _worker_main(fn: Callable, conn, parent_pid: int) -> None:
