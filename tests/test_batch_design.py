@@ -60,7 +60,9 @@ rate = 1.5
 
 
 def test_same_design_gives_the_same_ids_and_settings(tmp_path):
-    text = '[factors]\nconsonant = ["p", "th"]\nview = ["front", "mouth"]\nfps = [25, "30000/1001"]\n'
+    text = (
+        '[factors]\nconsonant = ["p", "th"]\nview = ["front", "mouth"]\nfps = [25, "30000/1001"]\n'
+    )
     a = load_design(write(tmp_path, text, "a.toml"))
     b = load_design(write(tmp_path, text, "b.toml"))
     assert [(s.id, s.settings) for s in a.stimuli] == [(s.id, s.settings) for s in b.stimuli]
@@ -115,9 +117,17 @@ def test_every_shipped_view_and_text_factor(tmp_path):
     "text, key, words",
     [
         ('[factorz]\nconsonant = ["b"]', "factorz", ["allowed: experiment, factors"]),
-        ('[factors]\nconsonant = ["b"]\nlighting = ["x"]', "factors.lighting", ["allowed:", "view"]),
+        (
+            '[factors]\nconsonant = ["b"]\nlighting = ["x"]',
+            "factors.lighting",
+            ["allowed:", "view"],
+        ),
         ('[factors]\nconsonant = ["b", "q"]', "factors.consonant[1]", ["'q'", "allowed:", "th"]),
-        ('[factors]\nconsonant = ["b"]\nvowel = ["y"]', "factors.vowel[0]", ["allowed: a, e, i, o, u"]),
+        (
+            '[factors]\nconsonant = ["b"]\nvowel = ["y"]',
+            "factors.vowel[0]",
+            ["allowed: a, e, i, o, u"],
+        ),
         ('[factors]\nconsonant = ["b"]\nview = ["side"]', "factors.view[0]", ["front", "profile"]),
         ('[factors]\nconsonant = ["b"]\nrate = [9]', "factors.rate[0]", ["0.25..4"]),
         ('[factors]\nconsonant = ["b"]\nsize = [[65, 48]]', "factors.size[0]", ["even"]),
@@ -125,20 +135,60 @@ def test_every_shipped_view_and_text_factor(tmp_path):
         ('[factors]\nconsonant = "b"', "factors.consonant", ["non-empty list"]),
         ('[factors]\nconsonant = ["b", "b"]', "factors.consonant[1]", ["twice"]),
         ('[factors]\nview = ["front"]', "factors", ["consonant", "text"]),
-        ('[factors]\nconsonant = ["b"]\n[settings]\npreset = "quick"', "settings.preset", ["medium"]),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\npreset = "quick"',
+            "settings.preset",
+            ["medium"],
+        ),
         ('[factors]\nconsonant = ["b"]\n[settings]\ncrf = 60', "settings.crf", ["0..51"]),
         ('[factors]\nconsonant = ["b"]\n[settings]\nface = "nobody"', "settings.face", ["default"]),
-        ('[factors]\nconsonant = ["b"]\n[settings]\nface = "f/none.toml"', "settings.face", ["does not exist"]),
-        ('[factors]\nconsonant = ["b"]\nview=["front"]\n[settings]\nview = "front"', "settings.view", ["one place"]),
-        ('[factors]\nconsonant = ["b"]\n[[exclude]]\nview = "front"', "exclude[0].view", ["not a factor"]),
-        ('[factors]\nconsonant = ["b", "d"]\n[[exclude]]\nconsonant = "g"', "exclude[0].consonant", ["not a level"]),
-        ('[factors]\nconsonant = ["b"]\n[[exclude]]\nconsonant = "b"', "exclude", ["every stimulus"]),
-        ('[factors]\nconsonant = ["b"]\n[naming]\nid = "{vcv}_{colour}"', "naming.id", ["{colour}", "{view}"]),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\nface = "f/none.toml"',
+            "settings.face",
+            ["does not exist"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\nview=["front"]\n[settings]\nview = "front"',
+            "settings.view",
+            ["one place"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[[exclude]]\nview = "front"',
+            "exclude[0].view",
+            ["not a factor"],
+        ),
+        (
+            '[factors]\nconsonant = ["b", "d"]\n[[exclude]]\nconsonant = "g"',
+            "exclude[0].consonant",
+            ["not a level"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[[exclude]]\nconsonant = "b"',
+            "exclude",
+            ["every stimulus"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[naming]\nid = "{vcv}_{colour}"',
+            "naming.id",
+            ["{colour}", "{view}"],
+        ),
         ('[factors]\nconsonant = ["b"]\n[naming]\nname = "x"', "naming.name", ["id, folder"]),
-        ('[factors]\nconsonant = ["b"]\nview = ["front", "mouth"]\n[naming]\nid = "{vcv}"', "naming.id", ["same id 'aba'", "{view}"]),
+        (
+            '[factors]\nconsonant = ["b"]\nview = ["front", "mouth"]\n[naming]\nid = "{vcv}"',
+            "naming.id",
+            ["same id 'aba'", "{view}"],
+        ),
         ('[factors]\nconsonant = ["b"]\n[outputs]\nvideo = "avi"', "outputs.video", ["mp4"]),
-        ('[factors]\nconsonant = ["b"]\n[outputs]\nposter = true', "outputs.poster", ["frames", "trial_lists"]),
-        ('[factors]\nconsonant = ["b"]\n[outputs]\ndegradations = ["blur"]', "outputs.degradations", ["[factors]"]),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\nposter = true',
+            "outputs.poster",
+            ["frames", "trial_lists"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\ndegradations = ["blur"]',
+            "outputs.degradations",
+            ["[factors]"],
+        ),
     ],
 )
 def test_errors_cite_file_key_and_allowed_values(tmp_path, text, key, words):

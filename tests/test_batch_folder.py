@@ -38,7 +38,9 @@ def test_a_second_writer_is_refused_with_the_holders_pid(tmp_path):
             with BatchFolder(tmp_path).lock():
                 pass
         message = str(exc.value)
-        assert f"pid {holder.pid}" in message and str(tmp_path / ".lipstim-batch" / "lock") in message
+        assert (
+            f"pid {holder.pid}" in message and str(tmp_path / ".lipstim-batch" / "lock") in message
+        )
     finally:
         holder.kill()
         holder.wait()
@@ -69,9 +71,7 @@ def test_finished_means_marker_with_same_hash_and_intact_files(tmp_path):
     folder = BatchFolder(tmp_path)
     files = {"aba.mp4": b"video", "aba.json": b"{}", "aba_frames/aba_00000.png": b"png"}
     written = folder.write_stimulus("aba", "sub/aba", "h1", files, {})
-    assert written == {
-        f"sub/{k}": hashlib.sha256(v).hexdigest() for k, v in files.items()
-    }
+    assert written == {f"sub/{k}": hashlib.sha256(v).hexdigest() for k, v in files.items()}
     assert (tmp_path / "sub" / "aba_frames" / "aba_00000.png").read_bytes() == b"png"
     assert folder.finished("aba", "h1")
     assert not folder.finished("aba", "h2")  # inputs changed

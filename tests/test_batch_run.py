@@ -61,7 +61,11 @@ def stats(out: Path, names) -> dict[str, tuple]:
     out_stats = {}
     for name in names:
         st = (out / name).stat()
-        out_stats[name] = (st.st_ino, st.st_mtime_ns, hashlib.sha256((out / name).read_bytes()).hexdigest())
+        out_stats[name] = (
+            st.st_ino,
+            st.st_mtime_ns,
+            hashlib.sha256((out / name).read_bytes()).hexdigest(),
+        )
     return out_stats
 
 
@@ -154,11 +158,15 @@ def test_an_external_scheduler_and_worker_on_loopback(local, tmp_path):
             )
         )  # fmt: skip
         out2 = tmp_path / "remote"
-        proc = run_lipstim("batch", design_file(tmp_path, FRONT_ONLY), "-o", out2, "--dask", address)
+        proc = run_lipstim(
+            "batch", design_file(tmp_path, FRONT_ONLY), "-o", out2, "--dask", address
+        )
         assert proc.returncode == 0, proc.stderr
         got = stimulus_files(out2)
         assert sorted(statuses(out2)) == ["aba_front", "ama_front"]
-        assert got and got == {k: v for k, v in stimulus_files(out).items() if k.startswith("front/")}
+        assert got and got == {
+            k: v for k, v in stimulus_files(out).items() if k.startswith("front/")
+        }
         # the worker's own scratch space holds nothing of the stimuli afterwards
         assert not [p for p in (tmp_path / "worker").rglob("*.mp4")]
     finally:
@@ -232,7 +240,9 @@ def test_a_failing_stimulus_does_not_stop_the_others(local, tmp_path):
     failed = next(o for o in r["stimuli"] if o["id"] == "ama_front")
     assert "ama_front.mp4" in failed["error"]
     assert "failed        1" in proc.stdout
-    assert (out / "front" / "aba_front.mp4").read_bytes() == (out_ref / "front" / "aba_front.mp4").read_bytes()
+    assert (out / "front" / "aba_front.mp4").read_bytes() == (
+        out_ref / "front" / "aba_front.mp4"
+    ).read_bytes()
 
     shutil.rmtree(blocker)
     proc = run_lipstim("batch", design, "-o", out, "--workers", "2")
@@ -245,7 +255,10 @@ def test_changed_or_damaged_stimuli_are_rendered_again_and_only_those(local, tmp
     out = tmp_path / "changed"
     shutil.copytree(out_ref, out)
     (out / "mouth" / "aba_mouth.tracks.csv").write_text("damaged\n")
-    more = DESIGN.replace('["b", "m"]', '["b", "m", "d"]') + '[[exclude]]\nconsonant = "d"\nview = "mouth"\n'
+    more = (
+        DESIGN.replace('["b", "m"]', '["b", "m", "d"]')
+        + '[[exclude]]\nconsonant = "d"\nview = "mouth"\n'
+    )
     keep = [n for n in stimulus_files(out) if not n.startswith("mouth/aba_mouth")]
     before = stats(out, keep)
     proc = run_lipstim("batch", design_file(tmp_path, more), "-o", out, "--workers", "2")
@@ -255,7 +268,9 @@ def test_changed_or_damaged_stimuli_are_rendered_again_and_only_those(local, tmp
     assert {k for k, v in st.items() if v == "skipped"} == {"aba_front", "ama_front", "ama_mouth"}
     assert stats(out, keep) == before
     files = stimulus_files(out)
-    assert files["mouth/aba_mouth.tracks.csv"] == (out_ref / "mouth/aba_mouth.tracks.csv").read_bytes()
+    assert (
+        files["mouth/aba_mouth.tracks.csv"] == (out_ref / "mouth/aba_mouth.tracks.csv").read_bytes()
+    )
     assert "front/ada_front.mp4" in files
 
 
@@ -278,7 +293,9 @@ def write_trial_lists(out_dir, sidecars, **options):
     HOOK_CALLS.append((Path(out_dir), sidecars, options))
 
 
-def test_the_trial_list_hook_gets_every_sidecar_after_a_finished_batch(local, tmp_path, monkeypatch):
+def test_the_trial_list_hook_gets_every_sidecar_after_a_finished_batch(
+    local, tmp_path, monkeypatch
+):
     import stimuli.batch.hooks as hooks
     from stimuli.batch.design import load_design
     from stimuli.batch.run import run_batch

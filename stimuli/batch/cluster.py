@@ -83,9 +83,7 @@ def dask_results(tasks: Sequence[Task], address: str) -> Iterator[tuple[int, dic
             client.register_plugin(WorkerState(), name=PLUGIN)
             run = uuid.uuid4().hex[:8]
             futures = {
-                client.submit(
-                    render_on_worker, task, key=f"lipstim-{task.id}-{run}", pure=False
-                ): i
+                client.submit(render_on_worker, task, key=f"lipstim-{task.id}-{run}", pure=False): i
                 for i, task in enumerate(tasks)
             }
             for future in as_completed(futures):

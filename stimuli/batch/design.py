@@ -133,11 +133,11 @@ def _fps(value, ctx):
     from coarticulation.timebase import fps_string, parse_fps
 
     if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise Bad(f"must be a frame rate such as 25, 30 or \"30000/1001\", got {value!r}")
+        raise Bad(f'must be a frame rate such as 25, 30 or "30000/1001", got {value!r}')
     try:
         return fps_string(parse_fps(value))
     except LipstimError as exc:
-        raise Bad(f"{exc} (write fractions in quotes: \"30000/1001\")") from None
+        raise Bad(f'{exc} (write fractions in quotes: "30000/1001")') from None
 
 
 def _fps_token(value: str) -> str:
@@ -185,7 +185,9 @@ def _face(value, ctx):
         path = Path(text)
         path = path if path.is_absolute() else ctx.base_dir / path
         if not path.is_file():
-            raise Bad(f"face file {str(path)!r} does not exist (relative paths start at the design file's folder)")
+            raise Bad(
+                f"face file {str(path)!r} does not exist (relative paths start at the design file's folder)"
+            )
         return str(path.resolve())
     shipped = sorted(
         p.name.removesuffix(".toml")
@@ -300,8 +302,9 @@ def _fill(table: DataTable, key: str, pattern: str, tokens: dict[str, str]) -> s
         name = m.group(1)
         if name not in tokens:
             raise table.error(
-                key, f"unknown placeholder {{{name}}}; allowed: "
-                + ", ".join("{" + t + "}" for t in sorted(tokens))
+                key,
+                f"unknown placeholder {{{name}}}; allowed: "
+                + ", ".join("{" + t + "}" for t in sorted(tokens)),
             )
         return tokens[name]
 
@@ -339,7 +342,8 @@ def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str
     video = outputs.get("video", "mp4")
     if video not in VIDEO_FORMATS:
         raise table.error(
-            "outputs.video", f"{video!r} is not supported by this version; allowed: {', '.join(VIDEO_FORMATS)}"
+            "outputs.video",
+            f"{video!r} is not supported by this version; allowed: {', '.join(VIDEO_FORMATS)}",
         )
     overrides: dict[str, Any] = {}
     frames = outputs.get("frames", False)
@@ -349,7 +353,7 @@ def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str
         if "frame_format" not in fields:
             raise table.error(
                 "outputs.frames",
-                f"frame format {frames!r} is not supported by this version; allowed: false, true, \"png\"",
+                f'frame format {frames!r} is not supported by this version; allowed: false, true, "png"',
             )
         overrides.update(frames=True, frame_format=frames)
     elif frames is not False:
@@ -469,12 +473,16 @@ def load_design(path: str | Path) -> Design:
         for key, value in rule.items():
             where = f"exclude[{i}].{key}"
             if key not in factors:
-                raise table.error(where, f"not a factor of this design; factors: {', '.join(factors)}")
+                raise table.error(
+                    where, f"not a factor of this design; factors: {', '.join(factors)}"
+                )
             values = value if isinstance(value, list) else [value]
             levels = [_levels(table, where, key, v, ctx) for v in values]
             for v, level in zip(values, levels, strict=True):
                 if level not in factors[key]:
-                    raise table.error(where, f"{v!r} is not a level of {key}; levels: {factors[key]}")
+                    raise table.error(
+                        where, f"{v!r} is not a level of {key}; levels: {factors[key]}"
+                    )
             checked[key] = levels
         rules.append(checked)
 
@@ -486,7 +494,7 @@ def load_design(path: str | Path) -> Design:
     folder_pattern = naming.get("folder", "")
     for key, pattern in (("naming.id", id_pattern), ("naming.folder", folder_pattern)):
         if not isinstance(pattern, str):
-            raise table.error(key, "must be a string pattern such as \"{vcv}_{view}\"")
+            raise table.error(key, 'must be a string pattern such as "{vcv}_{view}"')
     video, overrides, trial_lists = _check_outputs(table, data.get("outputs", {}), fields)
 
     defaults = _defaults(ctx, fields)
@@ -524,7 +532,8 @@ def load_design(path: str | Path) -> Design:
             raise table.error(
                 "naming.id",
                 f"gives the same id {sid!r} to two stimuli that differ in "
-                f"{', '.join(differ)}; add " + ", ".join("{" + k + "}" for k in differ)
+                f"{', '.join(differ)}; add "
+                + ", ".join("{" + k + "}" for k in differ)
                 + " to the pattern",
             )
         seen[sid] = levels

@@ -82,10 +82,14 @@ class BatchFolder:
         """``DIR/relpath``, refusing absolute paths, ``..``, hidden names and symlinks that
         lead out of ``DIR``.  Creates the parent folders."""
         pure = PurePosixPath(relpath)
-        if pure.is_absolute() or not pure.parts or any(
-            p in ("", ".", "..") or p.startswith(".") for p in pure.parts
+        if (
+            pure.is_absolute()
+            or not pure.parts
+            or any(p in ("", ".", "..") or p.startswith(".") for p in pure.parts)
         ):
-            raise LipstimError(f"refusing to write {relpath!r}: not a plain path inside {self.root}")
+            raise LipstimError(
+                f"refusing to write {relpath!r}: not a plain path inside {self.root}"
+            )
         path = self.root.joinpath(*pure.parts)
         path.parent.mkdir(parents=True, exist_ok=True)
         root = self.root.resolve()

@@ -99,7 +99,10 @@ def run_pool(
     def start() -> _Slot:
         parent_end, child_end = ctx.Pipe()
         process = ctx.Process(
-            target=_worker_main, args=(fn, child_end, os.getpid()), daemon=True, name="lipstim-worker"
+            target=_worker_main,
+            args=(fn, child_end, os.getpid()),
+            daemon=True,
+            name="lipstim-worker",
         )
         process.start()
         child_end.close()

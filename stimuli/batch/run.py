@@ -96,7 +96,9 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
         + " from "
         + " x ".join(f"{k} ({len(v)})" for k, v in design.factors.items())
     ]
-    lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
+    lines += [
+        "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
+    ]
     if finished is not None:
         lines.append(f"{sum(finished)} finished, {len(finished) - sum(finished)} to render")
     return lines
@@ -182,7 +184,9 @@ def run_batch(
                 outcomes[i]["status"] = "interrupted"  # until its result arrives
                 todo.append(i)
         n_workers = min(workers or os.cpu_count() or 1, len(todo))
-        backend = {"kind": "dask", "address": dask} if dask else {"kind": "local", "workers": n_workers}
+        backend = (
+            {"kind": "dask", "address": dask} if dask else {"kind": "local", "workers": n_workers}
+        )
         bar = _bar(len(todo), quiet)
         interrupted = False
         try:
@@ -243,7 +247,8 @@ def run_batch(
                 "started": started_at,
                 "seconds": round(time.perf_counter() - started, 3),
                 "counts": counts,
-                "ok": counts["failed"] == 0 and counts["interrupted"] == 0
+                "ok": counts["failed"] == 0
+                and counts["interrupted"] == 0
                 and not hook.startswith("failed"),
                 "trial_lists": hook,
                 "stimuli": [{k: _jsonable(v) for k, v in o.items()} for o in outcomes],

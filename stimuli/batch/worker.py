@@ -85,10 +85,16 @@ def render_task(task: Task, state: dict) -> dict:
         if versions is None:
             versions = state["versions"] = software_versions()
         if versions != task.versions:
-            differ = sorted(k for k in set(versions) | set(task.versions) if versions.get(k) != task.versions.get(k))
+            differ = sorted(
+                k
+                for k in set(versions) | set(task.versions)
+                if versions.get(k) != task.versions.get(k)
+            )
             raise LipstimError(
                 f"worker {worker['host']} has other software than the client ("
-                + "; ".join(f"{k}: {versions.get(k)} here, {task.versions.get(k)} there" for k in differ)
+                + "; ".join(
+                    f"{k}: {versions.get(k)} here, {task.versions.get(k)} there" for k in differ
+                )
                 + "); install the same versions on every worker"
             )
         faces = state.setdefault("faces", {})
