@@ -1,0 +1,154 @@
+"""Batch benchmark: an N-stimulus design rendered with 1 and 2 (or more) local workers.
+
+    .venv/bin/python benchmarks/bench_batch.py [--n 100] [--size 64x48] [--workers 1,2]
+        [--sample-every 10] [--keep DIR] [--json FILE]
+
+Reports, for each worker count: wall time, stimuli per second, the speed-up over the first
+worker count, each worker's peak RSS (psutil, sampled in the batch process after every
+``--sample-every`` stimuli, and the worker's own ru_maxrss), and whether memory stays bounded
+over the run (each worker's RSS at its last sample against its first sample after warm-up).
+Prints the machine it ran on.  Nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+def design_text(n: int, size: tuple[int, int]) -> str:
+    """A design with N distinct VCV (then VCVCV) tokens as one text factor."""
+    from stimuli.batch.params import _letters
+
+    vowels, consonants = _letters(vowels=True), _letters(vowels=False)
+    tokens = [f"{v}/{c}/{v}" for v in vowels for c in consonants]
+    tokens += [f"{v}/{c}/{v}/{d}/{v}" for v in vowels for c in consonants for d in consonants]
+    if n > len(tokens):
+        raise SystemExit(f"--n at most {len(tokens)}")
+    levels = ", ".join(f'"{t}"' for t in tokens[:n])
+    return (
+        f'[experiment]\nname = "bench-{n}"\n[factors]\ntext = [{levels}]\n'
+        f"[settings]\nsize = [{size[0]}, {size[1]}]\n"
+    )
+
+
+def run(design, out: Path, workers: int, every: int) -> dict:
+    import psutil
+
+    from stimuli.batch.run import run_batch
+
+    samples: dict[int, list[tuple[int, float]]] = {}
+    parent = psutil.Process()
+    parent_rss = []
+    done = [0]
+
+    def on_result(outcome):
+        done[0] += 1
+        pid = (outcome.get("worker") or {}).get("pid")
+        if pid is not None:
+            samples.setdefault(pid, [])
+        if done[0] % every == 0:
+            parent_rss.append(parent.memory_info().rss / 2**20)
+            for p in list(samples):
+                try:
+                    samples[p].append((done[0], psutil.Process(p).memory_info().rss / 2**20))
+                except psutil.NoSuchProcess:
+                    pass
+
+    t0 = time.perf_counter()
+    report = run_batch(design, out, workers=workers, force=True, quiet=True, on_result=on_result)
+    wall = time.perf_counter() - t0
+    peaks: dict[int, float] = {}
+    for o in report["stimuli"]:
+        w = o.get("worker") or {}
+        if "pid" in w:
+            peaks[w["pid"]] = max(peaks.get(w["pid"], 0.0), w.get("peak_rss_mb", 0.0))
+    return {
+        "workers": workers,
+        "wall_s": round(wall, 2),
+        "stimuli": len(report["stimuli"]),
+        "failed": report["counts"]["failed"],
+        "stimuli_per_s": round(len(report["stimuli"]) / wall, 3),
+        "worker_peak_rss_mb": {str(k): round(v, 1) for k, v in peaks.items()},
+        "worker_rss_samples_mb": {
+            str(k): [(n, round(r, 1)) for n, r in v] for k, v in samples.items()
+        },
+        "parent_rss_mb": [round(r, 1) for r in parent_rss],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--n", type=int, default=100, help="stimuli in the design (default 100)")
+    ap.add_argument("--size", default="64x48", help="WIDTHxHEIGHT (default 64x48)")
+    ap.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
+    ap.add_argument("--sample-every", type=int, default=10, help="RSS sample interval (stimuli)")
+    ap.add_argument("--keep", type=Path, help="keep the output folders under this folder")
+    ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = ap.parse_args()
+    size = tuple(int(v) for v in args.size.lower().split("x"))
+
+    from stimuli.batch.design import load_design
+
+    base = args.keep or Path(tempfile.mkdtemp(prefix="lipstim-bench-batch-"))
+    base.mkdir(parents=True, exist_ok=True)
+    path = base / "design.toml"
+    path.write_text(design_text(args.n, size))
+    design = load_design(path)
+    print(f"machine: {machine()}")
+    print(f"design: {args.n} stimuli (VCV tokens), {size[0]}x{size[1]}, 30 fps")
+    results = []
+    for w in [int(v) for v in args.workers.split(",")]:
+        r = run(design, base / f"out-{w}", w, args.sample_every)
+        results.append(r)
+        print(
+            f"  {w} worker(s): {r['wall_s']:.1f} s, {r['stimuli_per_s']:.2f} stimuli/s, "
+            f"{r['failed']} failed"
+        )
+    first = results[0]
+    print()
+    print(
+        "| workers | wall s | stimuli/s | speed-up | peak RSS per worker, MiB | RSS drift per worker, MiB |"
+    )
+    print("|---|---|---|---|---|---|")
+    for r in results:
+        drift = []
+        for series in r["worker_rss_samples_mb"].values():
+            if len(series) >= 3:  # from the 2nd sample (after warm-up) to the last
+                drift.append(f"{series[-1][1] - series[1][1]:+.1f}")
+        r["speed_up"] = round(first["wall_s"] / r["wall_s"], 2)
+        peaks = ", ".join(f"{v:.0f}" for v in r["worker_peak_rss_mb"].values())
+        print(
+            f"| {r['workers']} | {r['wall_s']:.1f} | {r['stimuli_per_s']:.2f} | "
+            f"{r['speed_up']:.2f}x | {peaks} | {', '.join(drift) or 'n/a'} |"
+        )
+    for r in results:
+        print(f"\nRSS samples, {r['workers']} worker(s) (after stimulus n: MiB):")
+        for pid, series in r["worker_rss_samples_mb"].items():
+            print(f"  worker {pid}: " + " ".join(f"{n}:{v:.0f}" for n, v in series))
+        print("  batch process: " + " ".join(f"{v:.0f}" for v in r["parent_rss_mb"]))
+    if args.json:
+        args.json.write_text(json.dumps({"machine": machine(), "results": results}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

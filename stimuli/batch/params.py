@@ -1,0 +1,230 @@
+"""The design keys: how each value is checked, which Settings field it sets, how it names files.
+
+:data:`PARAMS` is the one table from a design key (a factor, or a fixed setting) to a
+:class:`~stimuli.designs.stimulus.Settings` field.  To support a new setting in design files,
+add one :class:`Param` row here.  A key whose field this version's ``Settings`` lacks is
+accepted by the schema and refused, when used, with "not supported by this version".
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from visemes.datafiles import load_table
+from visemes.errors import LipstimError
+
+SAFE_PART = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")  # a file or folder name
+X264_PRESETS = (
+    "ultrafast",
+    "superfast",
+    "veryfast",
+    "faster",
+    "fast",
+    "medium",
+    "slow",
+    "slower",
+    "veryslow",
+)
+
+
+class Bad(ValueError):
+    """A value that a parser rejects; the message says what is allowed."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a value parser may need: the design file's folder (for relative face paths)."""
+
+    base_dir: Path
+
+
+@dataclass(frozen=True)
+class Param:
+    """One design key: how to check a value, which Settings field it sets, how it names files.
+
+    ``field`` is the :class:`Settings` field (``None`` for the keys that build the input
+    text); ``token`` turns a checked value into the text used for ``{key}`` in naming
+    patterns; ``part`` is this key's piece of the default id when it varies.
+    """
+
+    key: str
+    field: str | None
+    parse: Callable[[Any, Context], Any]
+    token: Callable[[Any], str]
+    part: str
+
+
+# --- value parsers ---------------------------------------------------------------------------
+
+
+def _letters(vowels: bool) -> list[str]:
+    from visemes.inventory import load_inventory
+    from visemes.shorthand import shorthand_table
+
+    inventory = load_inventory()
+    return sorted(k for k, v in shorthand_table().items() if inventory[v].is_vowel == vowels)
+
+
+def _string(value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise Bad(f"must be a non-empty string, got {value!r}")
+    return value.strip()
+
+
+def _choice(value: Any, allowed: list[str], what: str) -> str:
+    text = _string(value)
+    if text not in allowed:
+        raise Bad(f"{text!r} is not a {what}; allowed: {', '.join(allowed)}")
+    return text
+
+
+def _number(value: Any, lo: float, hi: float) -> int | float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise Bad(f"must be a number in {lo:g}..{hi:g}, got {value!r}")
+    if not lo <= value <= hi:
+        raise Bad(f"{value:g} is outside the allowed range {lo:g}..{hi:g}")
+    return value
+
+
+def _consonant(value, ctx):
+    return _choice(_string(value).lower(), _letters(vowels=False), "shorthand consonant")
+
+
+def _vowel(value, ctx):
+    return _choice(_string(value).lower(), _letters(vowels=True), "shorthand vowel")
+
+
+def _text(value, ctx):
+    from visemes.parse import segments_from_input
+
+    text = _string(value)
+    try:
+        segments_from_input(text)
+    except LipstimError as exc:
+        raise Bad(f"{text!r} cannot be read: {exc}") from None
+    return text
+
+
+def _view(value, ctx):
+    views = list(load_table("stimuli.render", "views").section("views"))
+    return _choice(value, views, "view")
+
+
+def _fps(value, ctx):
+    from coarticulation.timebase import fps_string, parse_fps
+
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        raise Bad(f'must be a frame rate such as 25, 30 or "30000/1001", got {value!r}')
+    try:
+        return fps_string(parse_fps(value))
+    except LipstimError as exc:
+        raise Bad(f'{exc} (write fractions in quotes: "30000/1001")') from None
+
+
+def _fps_token(value: str) -> str:
+    num, den = value.split("/")
+    return num if den == "1" else f"{num}-{den}"
+
+
+def _rate(value, ctx):
+    return float(_number(value, 0.25, 4.0))
+
+
+def _size(value, ctx):
+    how = 'must be [WIDTH, HEIGHT] or "WIDTHxHEIGHT", both even, 16..8192'
+    if isinstance(value, str):
+        try:
+            value = [int(v) for v in value.lower().split("x")]
+        except ValueError:
+            raise Bad(f"{how}, got {value!r}") from None
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise Bad(f"{how}, got {value!r}")
+    w, h = value
+    if not (16 <= w <= 8192 and 16 <= h <= 8192) or w % 2 or h % 2:
+        raise Bad(f"{how} (H.264 yuv420p needs even sizes), got {w}x{h}")
+    return (w, h)
+
+
+def _offset(value, ctx):
+    return _number(value, -10000, 10000)
+
+
+def _name(value, ctx):
+    text = _string(value)
+    if not SAFE_PART.match(text):
+        raise Bad(f"{text!r} must be a name of letters, digits and . _ + -")
+    return text
+
+
+def _face(value, ctx):
+    text = _string(value)
+    if "/" in text or text.endswith(".toml"):
+        path = Path(text)
+        path = path if path.is_absolute() else ctx.base_dir / path
+        if not path.is_file():
+            raise Bad(
+                f"face file {str(path)!r} does not exist (relative paths start at the design file's folder)"
+            )
+        return str(path.resolve())
+    shipped = sorted(
+        p.name.removesuffix(".toml")
+        for p in resources.files("stimuli.face").joinpath("data").iterdir()
+        if p.name.endswith(".toml")
+    )
+    return _choice(text, shipped, "shipped face (or give a path to a .toml)")
+
+
+def _method(value, ctx):
+    from coarticulation.blending import methods
+
+    return _choice(value, list(methods()), "blending method")
+
+
+def _crf(value, ctx):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise Bad(f"must be an integer 0..51, got {value!r}")
+    return int(_number(value, 0, 51))
+
+
+def _preset(value, ctx):
+    return _choice(value, list(X264_PRESETS), "x264 preset")
+
+
+def _plain(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _face_token(value: str) -> str:
+    return Path(value).stem if "/" in value else value
+
+
+PARAMS: tuple[Param, ...] = (
+    Param("consonant", None, _consonant, str, "{vcv}"),
+    Param("vowel", None, _vowel, str, "{vcv}"),
+    Param("text", None, _text, lambda t: t.replace("/", "").replace(" ", "-"), "{text}"),
+    Param("view", "view", _view, str, "{view}"),
+    Param("fps", "fps", _fps, _fps_token, "{fps}fps"),
+    Param("rate", "rate", _rate, _plain, "rate{rate}"),
+    Param("size", "size", _size, lambda s: f"{s[0]}x{s[1]}", "{size}"),
+    Param("audio_offset_ms", "audio_offset_ms", _offset, _plain, "av{audio_offset_ms}ms"),
+    Param("degradation", "degradation", _name, str, "{degradation}"),
+    Param("face", "face", _face, _face_token, "{face}"),
+    Param("method", "method", _method, str, "{method}"),
+    Param("crf", "crf", _crf, str, "crf{crf}"),
+    Param("preset", "preset", _preset, str, "{preset}"),
+)
+
+
+def params() -> dict[str, Param]:
+    """The design keys by name (a fresh dict)."""
+    return {p.key: p for p in PARAMS}
