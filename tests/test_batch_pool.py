@@ -21,14 +21,23 @@ def job(task, state):
     if task == "raise":
         raise RuntimeError("bug in the task function")
     time.sleep(0.05)
-    return {"ok": True, "task": task, "pid": os.getpid(), "calls": state["calls"]}
+    return {
+        "ok": True,
+        "task": task,
+        "pid": os.getpid(),
+        "calls": state["calls"],
+        "env": os.environ.get("LIPSTIM_TEST_ENV"),
+    }
 
 
 @pytest.mark.parametrize("method", ["spawn", "forkserver"])
 def test_each_task_gets_its_result_and_state_is_per_worker(method):
     tasks = [f"t{i}" for i in range(8)]
-    results = dict(run_pool(job, tasks, workers=2, start_method=method))
+    results = dict(
+        run_pool(job, tasks, workers=2, start_method=method, env={"LIPSTIM_TEST_ENV": "x"})
+    )
     assert sorted(results) == list(range(8))
+    assert {r["env"] for r in results.values()} == {"x"} and "LIPSTIM_TEST_ENV" not in os.environ
     assert [results[i]["task"] for i in range(8)] == tasks
     pids = {r["pid"] for r in results.values()}
     assert len(pids) == 2 and os.getpid() not in pids

@@ -19,7 +19,7 @@ from collections.abc import Iterator, Sequence
 
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 
-from stimuli.batch.worker import Task, render_task
+from stimuli.batch.worker import Task, render_task, worker_env
 from visemes.errors import LipstimError
 
 PLUGIN = "lipstim-state"
@@ -69,6 +69,7 @@ def dask_results(tasks: Sequence[Task], address: str) -> Iterator[tuple[int, dic
                 host="127.0.0.1",
                 dashboard_address=None,
                 silence_logs=logging.ERROR,
+                env=worker_env(int(where)),
             )
             client = Client(cluster)
         else:

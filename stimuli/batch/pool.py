@@ -38,9 +38,10 @@ def _die_with_parent(parent_pid: int) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
-def _worker_main(fn: Callable, conn, parent_pid: int) -> None:
+def _worker_main(fn: Callable, conn, parent_pid: int, env: dict[str, str]) -> None:
     """Worker loop: receive a task, run ``fn(task, state)``, send the result; None ends it."""
     _die_with_parent(parent_pid)
+    os.environ.update(env)  # before any task loads a library that reads it
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     state: dict = {}
     while True:
@@ -80,9 +81,11 @@ def run_pool(
     tasks: Sequence,
     workers: int,
     start_method: str = "spawn",
+    env: dict[str, str] | None = None,
 ) -> Iterator[tuple[int, dict]]:
     """Run ``fn(task, state)`` for every task in ``workers`` processes.
 
+    ``env`` is set in each worker's environment before its first task.
     Yields ``(index, result)`` as tasks finish, in completion order.  ``fn`` must be a
     module-level function (it is pickled by name) that returns a picklable dict; ``state`` is
     a dict private to each worker process, for caches.  A task whose worker dies yields
@@ -100,7 +103,7 @@ def run_pool(
         parent_end, child_end = ctx.Pipe()
         process = ctx.Process(
             target=_worker_main,
-            args=(fn, child_end, os.getpid()),
+            args=(fn, child_end, os.getpid(), dict(env or {})),
             daemon=True,
             name="lipstim-worker",
         )

@@ -24,7 +24,7 @@ from typing import TextIO
 from stimuli.batch.design import Design, StimulusSpec
 from stimuli.batch.folder import BatchFolder
 from stimuli.batch.hooks import run_trial_list_hook
-from stimuli.batch.worker import Task, face_digest, render_task
+from stimuli.batch.worker import Task, face_digest, render_task, worker_env
 from stimuli.encode.files import write_atomic
 from visemes.errors import LipstimError
 
@@ -197,7 +197,13 @@ def run_batch(
             else:
                 from stimuli.batch.pool import run_pool
 
-                results = run_pool(render_task, [tasks[i] for i in todo], n_workers, start_method)
+                results = run_pool(
+                    render_task,
+                    [tasks[i] for i in todo],
+                    n_workers,
+                    start_method,
+                    env=worker_env(n_workers),
+                )
             for j, result in results:
                 i = todo[j]
                 outcome = outcomes[i]

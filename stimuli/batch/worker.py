@@ -36,6 +36,16 @@ class Task:
     staging: str | None = None  # scratch folder root (None: the system's temporary folder)
 
 
+def worker_env(n_workers: int) -> dict[str, str]:
+    """Environment for local workers.  With several workers, each gets one llvmpipe
+    rasteriser thread (``LP_NUM_THREADS=1``) unless the user set it: the workers already fill
+    the cores, and llvmpipe's own threads then only compete with them (measured on 2 cores:
+    1.82 instead of 1.41 stimuli/s at 64x48).  The pixels do not depend on it."""
+    if n_workers > 1 and "LP_NUM_THREADS" not in os.environ:
+        return {"LP_NUM_THREADS": "1"}
+    return {}
+
+
 def face_digest(face: str) -> str:
     """sha256 of a face table: a path, or the name of a face shipped in ``stimuli.face``."""
     if "/" in face or face.endswith(".toml"):
