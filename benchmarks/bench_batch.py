@@ -1,13 +1,16 @@
 """Batch benchmark: an N-stimulus design rendered with 1 and 2 (or more) local workers.
 
-    .venv/bin/python benchmarks/bench_batch.py [--n 100] [--size 64x48] [--workers 1,2]
-        [--sample-every 10] [--keep DIR] [--json FILE]
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_batch.py [--n 100] [--size 64x48]
+        [--workers 1,2] [--repeat 1] [--sample-every 10] [--keep DIR] [--json FILE]
 
 Reports, for each worker count: wall time, stimuli per second, the speed-up over the first
 worker count, each worker's peak RSS (psutil, sampled in the batch process after every
 ``--sample-every`` stimuli, and the worker's own ru_maxrss), and whether memory stays bounded
 over the run (each worker's RSS at its last sample against its first sample after warm-up).
-Prints the machine it ran on.  Nothing is asserted.
+It also reports the CPU seconds the workers used and the load average before each run: on a
+shared machine, "cores busy" below the worker count means other work took the cores.  With
+``--repeat`` the worker counts alternate and the best run of each is compared.  Prints the
+machine it ran on.  Nothing is asserted.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import argparse
 import json
 import os
 import platform
+import resource
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -72,9 +77,13 @@ def run(design, out: Path, workers: int, every: int) -> dict:
                 except psutil.NoSuchProcess:
                     pass
 
+    load_before = os.getloadavg()[0]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     report = run_batch(design, out, workers=workers, force=True, quiet=True, on_result=on_result)
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     peaks: dict[int, float] = {}
     for o in report["stimuli"]:
         w = o.get("worker") or {}
@@ -86,6 +95,9 @@ def run(design, out: Path, workers: int, every: int) -> dict:
         "stimuli": len(report["stimuli"]),
         "failed": report["counts"]["failed"],
         "stimuli_per_s": round(len(report["stimuli"]) / wall, 3),
+        "worker_cpu_s": round(cpu, 1),  # workers and their ffmpeg, user + system
+        "cores_used": round(cpu / wall, 2),
+        "load_before": round(load_before, 2),
         "worker_peak_rss_mb": {str(k): round(v, 1) for k, v in peaks.items()},
         "worker_rss_samples_mb": {
             str(k): [(n, round(r, 1)) for n, r in v] for k, v in samples.items()
@@ -102,6 +114,9 @@ def main() -> None:
     ap.add_argument("--size", default="64x48", help="WIDTHxHEIGHT (default 64x48)")
     ap.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
     ap.add_argument("--sample-every", type=int, default=10, help="RSS sample interval (stimuli)")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="runs per worker count, alternating (default 1)"
+    )
     ap.add_argument("--keep", type=Path, help="keep the output folders under this folder")
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = ap.parse_args()
@@ -116,36 +131,45 @@ def main() -> None:
     design = load_design(path)
     print(f"machine: {machine()}")
     print(f"design: {args.n} stimuli (VCV tokens), {size[0]}x{size[1]}, 30 fps")
-    results = []
-    for w in [int(v) for v in args.workers.split(",")]:
-        r = run(design, base / f"out-{w}", w, args.sample_every)
-        results.append(r)
-        print(
-            f"  {w} worker(s): {r['wall_s']:.1f} s, {r['stimuli_per_s']:.2f} stimuli/s, "
-            f"{r['failed']} failed"
-        )
-    first = results[0]
+    counts = [int(v) for v in args.workers.split(",")]
+    runs: dict[int, list[dict]] = {w: [] for w in counts}
+    for rep in range(args.repeat):
+        for w in counts:  # alternating, so a busy spell on a shared machine hits both
+            r = run(design, base / f"out-{w}", w, args.sample_every)
+            runs[w].append(r)
+            print(
+                f"  run {rep + 1}, {w} worker(s): {r['wall_s']:.1f} s, "
+                f"{r['stimuli_per_s']:.2f} stimuli/s, {r['cores_used']:.2f} cores busy, "
+                f"load average before {r['load_before']:.2f}, {r['failed']} failed"
+            )
+    best = {w: min(rs, key=lambda r: r["wall_s"]) for w, rs in runs.items()}
+    base_wall = best[counts[0]]["wall_s"]
     print()
     print(
-        "| workers | wall s | stimuli/s | speed-up | peak RSS per worker, MiB | RSS drift per worker, MiB |"
+        "| workers | best wall s | median wall s | stimuli/s (best) | speed-up (best) "
+        "| cores busy | peak RSS per worker, MiB | RSS drift per worker, MiB |"
     )
-    print("|---|---|---|---|---|---|")
-    for r in results:
+    print("|---|---|---|---|---|---|---|---|")
+    for w in counts:
+        r = best[w]
         drift = []
         for series in r["worker_rss_samples_mb"].values():
             if len(series) >= 3:  # from the 2nd sample (after warm-up) to the last
                 drift.append(f"{series[-1][1] - series[1][1]:+.1f}")
-        r["speed_up"] = round(first["wall_s"] / r["wall_s"], 2)
+        r["speed_up"] = round(base_wall / r["wall_s"], 2)
+        median = statistics.median(x["wall_s"] for x in runs[w])
         peaks = ", ".join(f"{v:.0f}" for v in r["worker_peak_rss_mb"].values())
         print(
-            f"| {r['workers']} | {r['wall_s']:.1f} | {r['stimuli_per_s']:.2f} | "
-            f"{r['speed_up']:.2f}x | {peaks} | {', '.join(drift) or 'n/a'} |"
+            f"| {w} | {r['wall_s']:.1f} | {median:.1f} | {r['stimuli_per_s']:.2f} | "
+            f"{r['speed_up']:.2f}x | {r['cores_used']:.2f} | {peaks} | {', '.join(drift) or 'n/a'} |"
         )
-    for r in results:
-        print(f"\nRSS samples, {r['workers']} worker(s) (after stimulus n: MiB):")
+    for w in counts:
+        r = best[w]
+        print(f"\nRSS samples, {w} worker(s), best run (after stimulus n: MiB):")
         for pid, series in r["worker_rss_samples_mb"].items():
             print(f"  worker {pid}: " + " ".join(f"{n}:{v:.0f}" for n, v in series))
         print("  batch process: " + " ".join(f"{v:.0f}" for v in r["parent_rss_mb"]))
+    results = [r for w in counts for r in runs[w]]
     if args.json:
         args.json.write_text(json.dumps({"machine": machine(), "results": results}, indent=1))
 

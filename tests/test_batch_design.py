@@ -286,3 +286,10 @@ def test_dry_run_lists_ids_and_invalid_designs_exit_1(tmp_path):
     for args in ((), (path,), (path, "--workers", "2", "--dask", "local:2")):
         proc = run_lipstim("batch", *args)
         assert proc.returncode == 2, (args, proc.stderr)
+
+
+def test_batch_help_teaches_by_example():
+    proc = run_lipstim("batch", "--help")
+    assert proc.returncode == 0
+    for text in ("lipstim batch --example", "--dry-run", "--dask local:4", "--workers", "example"):
+        assert text in proc.stdout, text
