@@ -18,6 +18,11 @@ def job(task, state):
         os.kill(os.getpid(), signal.SIGSEGV)
     if task == "exit":
         os._exit(3)
+    if isinstance(task, tuple) and task[0] == "flaky":  # dies the first time only
+        if not os.path.exists(task[1]):
+            open(task[1], "w").close()
+            os.kill(os.getpid(), signal.SIGSEGV)
+        task = "flaky"
     if task == "raise":
         raise RuntimeError("bug in the task function")
     time.sleep(0.05)
@@ -56,6 +61,19 @@ def test_crashing_workers_cost_only_their_own_task():
         else:
             assert results[i]["ok"] is False and "worker process died" in results[i]["error"]
     assert "SIGSEGV" in results[1]["error"] and "exit code 3" in results[3]["error"]
+    assert "2 tries" in results[1]["error"]  # retried once in a fresh worker, then given up
+
+
+def test_a_worker_that_dies_once_is_replaced_and_the_task_retried(tmp_path):
+    tasks = ["a", ("flaky", str(tmp_path / "died-once")), "b"]
+    results = dict(run_pool(job, tasks, workers=1))
+    assert [results[i]["ok"] for i in range(3)] == [True, True, True]
+    assert results[1]["task"] == "flaky" and results[1]["pid"] != results[0]["pid"]
+    assert results[1]["worker_crashes"] == 1 and "worker_crashes" not in results[2]
+    assert results[2]["pid"] == results[1]["pid"]  # the replacement went on with the rest
+
+    results = dict(run_pool(job, tasks[:1] + [("flaky", str(tmp_path / "again"))], 1, retries=0))
+    assert results[1]["ok"] is False and "SIGSEGV" in results[1]["error"]
 
 
 def test_closing_early_stops_the_workers():

@@ -3,8 +3,8 @@
 Each worker is a fresh interpreter (``spawn`` by default, or ``forkserver``), so each creates
 its own OpenGL context and PyOpenGL binds its platform once per process.  The parent hands
 each worker one task at a time over its own pipe, so it always knows which task a worker
-holds: a worker that dies (a segfault in a driver, the OOM killer) costs only that task, which
-is reported as failed, and a fresh worker takes its place.  Workers die with the parent
+holds: a worker that dies (a segfault in a driver, the OOM killer) costs only that task.  It
+is tried once more in a fresh worker, and reported as failed if that one dies too.  Workers die with the parent
 (``PR_SET_PDEATHSIG`` on Linux, and end of file on their pipe elsewhere), so killing a batch
 with SIGKILL leaves no orphan rendering on.
 """
@@ -65,7 +65,7 @@ class _Slot:
     index: int | None = None  # the task this worker holds
 
 
-def _crash(code: int | None) -> dict:
+def _crash(code: int | None, attempts: int) -> dict:
     if code is not None and code < 0:
         try:
             how = f"killed by {signal.Signals(-code).name}"
@@ -73,7 +73,11 @@ def _crash(code: int | None) -> dict:
             how = f"killed by signal {-code}"
     else:
         how = f"exit code {code}"
-    return {"ok": False, "error": f"the worker process died ({how}) while rendering this stimulus"}
+    tries = f", {attempts} tries" if attempts > 1 else ""
+    return {
+        "ok": False,
+        "error": f"the worker process died ({how}{tries}) while rendering this stimulus",
+    }
 
 
 def run_pool(
@@ -82,10 +86,13 @@ def run_pool(
     workers: int,
     start_method: str = "spawn",
     env: dict[str, str] | None = None,
+    retries: int = 1,
 ) -> Iterator[tuple[int, dict]]:
     """Run ``fn(task, state)`` for every task in ``workers`` processes.
 
-    ``env`` is set in each worker's environment before its first task.
+    ``env`` is set in each worker's environment before its first task.  A task whose worker
+    process dies is run again in a fresh process, up to ``retries`` times (a crash in a
+    driver can be transient; a task's own errors are results, never retried).
     Yields ``(index, result)`` as tasks finish, in completion order.  ``fn`` must be a
     module-level function (it is pickled by name) that returns a picklable dict; ``state`` is
     a dict private to each worker process, for caches.  A task whose worker dies yields
@@ -98,6 +105,7 @@ def run_pool(
     ctx = multiprocessing.get_context(start_method)
     pending = deque(range(len(tasks)))
     slots: list[_Slot] = []
+    crashes: dict[int, int] = {}
 
     def start() -> _Slot:
         parent_end, child_end = ctx.Pipe()
@@ -136,13 +144,20 @@ def run_pool(
                 index = slot.index
                 if result is None:  # the worker died holding this task
                     slot.process.join()
-                    result = _crash(slot.process.exitcode)
+                    crashes[index] = crashes.get(index, 0) + 1
+                    result = _crash(slot.process.exitcode, crashes[index])
                     slot.conn.close()
                     slots.remove(slot)
+                    if crashes[index] <= retries:
+                        pending.appendleft(index)  # once more, in a fresh process
+                        result = None
                     slot = start() if pending else None
                     if slot is not None:
                         slots.append(slot)
-                yield index, result
+                if result is not None:
+                    if crashes.get(index) and result.get("ok"):
+                        result = {**result, "worker_crashes": crashes[index]}
+                    yield index, result
                 if slot is not None:
                     feed(slot)
         finished = True

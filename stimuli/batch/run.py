@@ -189,8 +189,11 @@ def run_batch(
         )
         bar = _bar(len(todo), quiet)
         interrupted = False
+        results = None
         try:
-            if dask:
+            if not todo:
+                results = iter(())
+            elif dask:
                 from stimuli.batch.cluster import dask_results
 
                 results = dask_results([tasks[i] for i in todo], dask)
@@ -208,6 +211,8 @@ def run_batch(
                 i = todo[j]
                 outcome = outcomes[i]
                 outcome.update(seconds=result.get("seconds"), worker=result.get("worker"))
+                if result.get("worker_crashes"):  # its first worker died; a fresh one made it
+                    outcome["worker_crashes"] = result["worker_crashes"]
                 if result.get("ok"):
                     try:
                         outcome["files"] = _store(folder, design.stimuli[i], tasks[i], result)
@@ -229,6 +234,8 @@ def run_batch(
             interrupted = True
             raise
         finally:
+            if hasattr(results, "close"):
+                results.close()  # stops the workers (or the cluster) before the lock goes
             if bar is not None:
                 bar.close()
             counts = {
@@ -304,6 +311,8 @@ def summary_lines(report: dict, design: Design, out_dir: Path) -> list[str]:
     c = report["counts"]
     b = report["backend"]
     how = f"Dask {b['address']}" if b["kind"] == "dask" else f"local, {b['workers']} worker(s)"
+    if c["rendered"] + c["failed"] + c["interrupted"] == 0:
+        how = "nothing to render"
     rendered = [o for o in report["stimuli"] if o["status"] == "rendered" and o.get("seconds")]
     per = sum(o["seconds"] for o in rendered) / len(rendered) if rendered else None
     lines = [
