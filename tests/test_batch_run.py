@@ -314,3 +314,23 @@ def test_the_trial_list_hook_gets_every_sidecar_after_a_finished_batch(
     first = sidecars[0]
     assert first["batch"]["levels"] == {"consonant": "b", "view": "front"}
     assert first["input"] == "a/b/a" and "front/aba_front.mp4" in first["batch"]["files"]
+
+
+def broken_trial_lists(out_dir, sidecars, **options):
+    raise KeyError("no such column")
+
+
+def test_a_failing_trial_list_writer_is_reported_and_fails_the_run(local, tmp_path, monkeypatch):
+    import stimuli.batch.hooks as hooks
+    from stimuli.batch.design import load_design
+    from stimuli.batch.run import run_batch
+
+    out_ref, _ = local
+    out = tmp_path / "hook-fails"
+    shutil.copytree(out_ref, out)
+    monkeypatch.setattr(hooks, "HOOK_MODULE", __name__)
+    monkeypatch.setattr(hooks, "HOOK_FUNCTION", "broken_trial_lists")
+    r = run_batch(load_design(design_file(tmp_path)), out, quiet=True)
+    assert r["ok"] is False and r["counts"]["skipped"] == 4
+    assert r["trial_lists"].startswith("failed: KeyError") and "no such column" in r["trial_lists"]
+    assert report(out)["trial_lists"] == r["trial_lists"]

@@ -250,8 +250,8 @@ def run_batch(
                         hook = run_trial_list_hook(
                             out_dir, _sidecars(out_dir, design), design.trial_lists
                         )
-                    except (LipstimError, OSError, ValueError) as exc:
-                        hook = f"failed: {exc}"
+                    except Exception as exc:  # another module's code: report, never lose the report
+                        hook = f"failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
             report = {
                 "format": REPORT_FORMAT,
                 "design": {"file": design.origin, "sha256": design.sha256, "name": design.name},

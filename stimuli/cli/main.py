@@ -340,6 +340,8 @@ def _batch(args) -> int:
         for o in report["stimuli"]:
             if o["status"] == "failed":
                 print(f"lipstim: error: {o['id']}: {o.get('error')}", file=sys.stderr)
+        if report["trial_lists"].startswith("failed"):
+            print(f"lipstim: error: trial lists {report['trial_lists']}", file=sys.stderr)
         return 1
     return 0
 
