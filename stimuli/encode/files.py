@@ -17,10 +17,18 @@ def sha256(path: str | Path) -> str:
 
 
 def write_atomic(path: str | Path, data: bytes | str) -> Path:
-    """Write ``data`` to a temporary file beside ``path``, fsync, then rename into place."""
+    """Write ``data`` to a temporary file beside ``path``, fsync, then rename into place.
+
+    A file that already holds exactly these bytes is left alone (same inode and mtime), so
+    rerunning a finished job rewrites nothing."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
     raw = data.encode("utf-8") if isinstance(data, str) else data
+    try:
+        if path.stat().st_size == len(raw) and path.read_bytes() == raw:
+            return path
+    except OSError:
+        pass
     try:
         with open(tmp, "wb") as f:
             f.write(raw)

@@ -1,0 +1,353 @@
+"""Experiment design files (TOML): factors and levels, fixed settings, exclusions, naming, outputs.
+
+A design expands into a list of :class:`StimulusSpec`, one per combination of factor levels
+that no ``[[exclude]]`` table removes, in a fixed order (the first factor written varies
+slowest).  Every stimulus has an id made from its levels by ``[naming] id``; the same design
+always gives the same ids.  Nothing in a design is executed: values are checked against the
+table :data:`stimuli.batch.params.PARAMS`, which is also the one place that maps a design key
+to a :class:`~stimuli.designs.stimulus.Settings` field.
+
+See ``stimuli/batch/data/example.toml`` (``lipstim batch --example``) and ``docs/batch.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from stimuli.batch.params import PARAMS, SAFE_PART, Bad, Context, params
+from stimuli.designs.stimulus import Settings
+from visemes.datafiles import DataTable, load_table
+
+SECTIONS = ("experiment", "factors", "settings", "exclude", "naming", "outputs")
+SPEECH = ("consonant", "vowel", "text")  # design keys that build the input text
+PLACEHOLDER = re.compile(r"\{([^{}]*)\}")
+VIDEO_FORMATS = ("mp4",)  # render_stimulus writes H.264 MP4; add "webm" when it lands
+RESERVED_IDS = ("batch-report", "batch-design")
+
+
+def settings_fields() -> set[str]:
+    """The fields of this version's :class:`Settings`."""
+    return {f.name for f in dataclasses.fields(Settings)}
+
+
+# --- the expanded design ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StimulusSpec:
+    """One stimulus of a design: where it goes, what it says and how it is rendered."""
+
+    id: str
+    folder: str  # POSIX path below the output folder, "" for the top
+    text: str
+    levels: dict[str, Any]  # the factor levels of this stimulus (design keys -> values)
+    settings: Settings
+
+    @property
+    def stem(self) -> str:
+        """``folder/id`` (or ``id``): the output path without suffix, below the output folder."""
+        return f"{self.folder}/{self.id}" if self.folder else self.id
+
+
+@dataclass(frozen=True)
+class Design:
+    """A checked, expanded design file."""
+
+    origin: str
+    sha256: str
+    raw: bytes
+    name: str
+    description: str
+    factors: dict[str, list]
+    fixed: dict[str, Any]
+    stimuli: list[StimulusSpec]
+    excluded: int
+    video: str
+    trial_lists: bool | dict  # False, True (hook defaults) or the hook's options
+
+
+def _tokens(spec_values: Mapping[str, Any], index: int, total: int) -> dict[str, str]:
+    table = params()
+    out = {key: table[key].token(v) for key, v in spec_values.items() if key in table}
+    if "consonant" in spec_values:
+        vowel = spec_values.get("vowel", "a")
+        out["vcv"] = f"{vowel}{spec_values['consonant']}{vowel}"
+        out.setdefault("vowel", vowel)
+    out["index"] = str(index).zfill(len(str(total)))
+    return {k: re.sub(r"[^A-Za-z0-9._+-]+", "-", v) or "x" for k, v in out.items()}
+
+
+def _fill(table: DataTable, key: str, pattern: str, tokens: dict[str, str]) -> str:
+    def sub(m):
+        name = m.group(1)
+        if name not in tokens:
+            raise table.error(
+                key,
+                f"unknown placeholder {{{name}}}; allowed: "
+                + ", ".join("{" + t + "}" for t in sorted(tokens)),
+            )
+        return tokens[name]
+
+    return PLACEHOLDER.sub(sub, pattern)
+
+
+def _defaults(ctx: Context, fields: set[str]) -> dict[str, Any]:
+    """The checked value of every design key that has a Settings default (for placeholders)."""
+    base = Settings()
+    out = {}
+    for p in PARAMS:
+        if p.field is not None and p.field in fields:
+            try:
+                out[p.key] = p.parse(getattr(base, p.field), ctx)
+            except Bad:
+                continue
+    return out
+
+
+def _default_id(factors: dict[str, list], fixed: dict[str, Any]) -> str:
+    table = params()
+    head = "{text}" if "text" in factors or "text" in fixed else "{vcv}"
+    parts = [head] + [
+        table[k].part for k, levels in factors.items() if k not in SPEECH and len(levels) > 1
+    ]
+    return "_".join(parts)
+
+
+def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str]):
+    """``[outputs]`` -> (video format, Settings overrides, trial-list option)."""
+    allowed = ("video", "frames", "audio", "trial_lists", "degradations")
+    for key in outputs:
+        if key not in allowed:
+            raise table.error(f"outputs.{key}", f"unknown output; allowed: {', '.join(allowed)}")
+    video = outputs.get("video", "mp4")
+    if video not in VIDEO_FORMATS:
+        raise table.error(
+            "outputs.video",
+            f"{video!r} is not supported by this version; allowed: {', '.join(VIDEO_FORMATS)}",
+        )
+    overrides: dict[str, Any] = {}
+    frames = outputs.get("frames", False)
+    if frames is True or frames == "png":
+        overrides["frames"] = True
+    elif isinstance(frames, str) and frames:
+        if "frame_format" not in fields:
+            raise table.error(
+                "outputs.frames",
+                f'frame format {frames!r} is not supported by this version; allowed: false, true, "png"',
+            )
+        overrides.update(frames=True, frame_format=frames)
+    elif frames is not False:
+        raise table.error("outputs.frames", f'must be false, true or "png", got {frames!r}')
+    audio = outputs.get("audio", False)
+    if not isinstance(audio, bool):
+        raise table.error("outputs.audio", f"must be true or false, got {audio!r}")
+    if audio:
+        if "audio" not in fields:
+            raise table.error(
+                "outputs.audio", "audio output is not supported by this version; set it to false"
+            )
+        overrides["audio"] = True
+    if "degradations" in outputs:
+        raise table.error(
+            "outputs.degradations",
+            "degradations are a factor: write degradation = [...] under [factors] instead",
+        )
+    trial_lists = outputs.get("trial_lists", True)
+    if not isinstance(trial_lists, bool | Mapping):
+        raise table.error("outputs.trial_lists", "must be true, false or a table of options")
+    if trial_lists is not True and trial_lists is not False:
+        trial_lists = dict(trial_lists)
+    if outputs.get("trial_lists") not in (None, False):
+        from stimuli.batch.hooks import trial_list_writer
+
+        if trial_list_writer() is None:
+            raise table.error(
+                "outputs.trial_lists",
+                "trial lists are not supported by this version (no "
+                "trial-list writer); remove the key or set it to false",
+            )
+    return video, overrides, trial_lists
+
+
+def _levels(table: DataTable, where: str, key: str, value: Any, ctx: Context) -> Any:
+    table_of = params()
+    try:
+        return table_of[key].parse(value, ctx)
+    except Bad as exc:
+        raise table.error(where, str(exc)) from None
+
+
+def load_design(path: str | Path) -> Design:
+    """Read, check and expand a design file.
+
+    Raises :class:`LipstimError` citing the file and key, with the allowed values, for any
+    unknown section, key, factor, level, placeholder or output, and for duplicate ids.
+    """
+    path = Path(path)
+    table = load_table("stimuli.batch", path)
+    raw = path.read_bytes() if path.is_file() else b""
+    data = table.data
+    ctx = Context(path.resolve().parent)
+    keys = params()
+    fields = settings_fields()
+    for section in data:
+        if section not in SECTIONS:
+            raise table.error(section, f"unknown section; allowed: {', '.join(SECTIONS)}")
+    for section in ("experiment", "factors", "settings", "naming", "outputs"):
+        if section in data and not isinstance(data[section], Mapping):
+            raise table.error(section, "must be a table, e.g. [" + section + "]")
+    experiment = data.get("experiment", {})
+    for key in experiment:
+        if key not in ("name", "description"):
+            raise table.error(f"experiment.{key}", "unknown key; allowed: name, description")
+    name = experiment.get("name", path.stem)
+    if not isinstance(name, str):
+        raise table.error("experiment.name", "must be a string")
+
+    def check_key(where: str, key: str) -> None:
+        if key not in keys:
+            raise table.error(where, f"unknown factor or setting; allowed: {', '.join(keys)}")
+        field = keys[key].field
+        if field is not None and field not in fields:
+            raise table.error(
+                where,
+                f"factor {key} is not supported by this version of lipstim (its renderer has "
+                f"no '{field}' setting); remove it or update lipstim",
+            )
+
+    factors: dict[str, list] = {}
+    for key, value in data.get("factors", {}).items():
+        where = f"factors.{key}"
+        check_key(where, key)
+        if not isinstance(value, list) or not value:
+            raise table.error(where, f"must be a non-empty list of levels, e.g. {key} = [...]")
+        levels = [_levels(table, f"{where}[{i}]", key, v, ctx) for i, v in enumerate(value)]
+        for i, level in enumerate(levels):
+            if level in levels[:i]:
+                raise table.error(f"{where}[{i}]", f"level {value[i]!r} is listed twice")
+        factors[key] = levels
+    fixed: dict[str, Any] = {}
+    for key, value in data.get("settings", {}).items():
+        where = f"settings.{key}"
+        check_key(where, key)
+        if key in factors:
+            raise table.error(where, f"{key} is also a factor; keep it in one place")
+        fixed[key] = _levels(table, where, key, value, ctx)
+    if "text" in factors or "text" in fixed:
+        for k in ("consonant", "vowel"):
+            if k in factors or k in fixed:
+                raise table.error(k, "give either text or consonant (with vowel), not both")
+    elif "consonant" not in factors and "consonant" not in fixed:
+        raise table.error(
+            "factors", "the design needs a consonant factor (VCV tokens) or a text factor"
+        )
+
+    exclusions = data.get("exclude", [])
+    if not isinstance(exclusions, list):
+        raise table.error("exclude", "must be an array of tables: [[exclude]]")
+    rules = []
+    for i, rule in enumerate(exclusions):
+        if not isinstance(rule, Mapping) or not rule:
+            raise table.error(f"exclude[{i}]", "must be a table of factor = level(s)")
+        checked = {}
+        for key, value in rule.items():
+            where = f"exclude[{i}].{key}"
+            if key not in factors:
+                raise table.error(
+                    where, f"not a factor of this design; factors: {', '.join(factors)}"
+                )
+            values = value if isinstance(value, list) else [value]
+            levels = [_levels(table, where, key, v, ctx) for v in values]
+            for v, level in zip(values, levels, strict=True):
+                if level not in factors[key]:
+                    raise table.error(
+                        where, f"{v!r} is not a level of {key}; levels: {factors[key]}"
+                    )
+            checked[key] = levels
+        rules.append(checked)
+
+    naming = data.get("naming", {})
+    for key in naming:
+        if key not in ("id", "folder"):
+            raise table.error(f"naming.{key}", "unknown key; allowed: id, folder")
+    id_pattern = naming.get("id", _default_id(factors, fixed))
+    folder_pattern = naming.get("folder", "")
+    for key, pattern in (("naming.id", id_pattern), ("naming.folder", folder_pattern)):
+        if not isinstance(pattern, str):
+            raise table.error(key, 'must be a string pattern such as "{vcv}_{view}"')
+    video, overrides, trial_lists = _check_outputs(table, data.get("outputs", {}), fields)
+
+    defaults = _defaults(ctx, fields)
+    combos = [
+        dict(zip(factors, values, strict=True)) for values in itertools.product(*factors.values())
+    ]
+    kept = [c for c in combos if not any(all(c[k] in v for k, v in r.items()) for r in rules)]
+    if not kept:
+        raise table.error("exclude", "excludes every stimulus; nothing is left to render")
+    stimuli: list[StimulusSpec] = []
+    seen: dict[str, dict] = {}
+    for index, levels in enumerate(kept, start=1):
+        values = {**fixed, **levels}
+        tokens = _tokens({**defaults, **values}, index, len(kept))
+        sid = _fill(table, "naming.id", id_pattern, tokens)
+        if not SAFE_PART.match(sid) or sid in RESERVED_IDS or len(sid) > 120:
+            raise table.error(
+                "naming.id",
+                f"gives {sid!r}, which is not a file name of letters, digits and . _ + - "
+                f"(not starting with . or -, at most 120 characters, not {' or '.join(RESERVED_IDS)})",
+            )
+        folder = _fill(table, "naming.folder", folder_pattern, tokens).strip("/")
+        if folder and (
+            folder_pattern.startswith("/")
+            or not all(SAFE_PART.match(p) for p in folder.split("/"))
+            or any(p.startswith(".") for p in folder.split("/"))
+        ):
+            raise table.error(
+                "naming.folder",
+                f"gives {folder!r}; folders must be relative names of letters, digits and "
+                "_ + - (no absolute paths, no '..', no hidden folders)",
+            )
+        if sid in seen:
+            differ = [k for k in levels if levels[k] != seen[sid][k]]
+            raise table.error(
+                "naming.id",
+                f"gives the same id {sid!r} to two stimuli that differ in "
+                f"{', '.join(differ)}; add "
+                + ", ".join("{" + k + "}" for k in differ)
+                + " to the pattern",
+            )
+        seen[sid] = levels
+        if "text" in values:
+            text = values["text"]
+        else:
+            vowel = values.get("vowel", "a")
+            text = f"{vowel}/{values['consonant']}/{vowel}"
+        settings_kwargs = {keys[k].field: v for k, v in values.items() if keys[k].field}
+        settings = Settings(**{**settings_kwargs, **overrides})
+        stimuli.append(StimulusSpec(sid, folder, text, levels, settings))
+    return Design(
+        origin=table.origin,
+        sha256=hashlib.sha256(raw).hexdigest(),
+        raw=raw,
+        name=name,
+        description=str(experiment.get("description", "")),
+        factors=factors,
+        fixed=fixed,
+        stimuli=stimuli,
+        excluded=len(combos) - len(kept),
+        video=video,
+        trial_lists=trial_lists,
+    )
+
+
+def example_design() -> str:
+    """The commented example design shipped with lipstim (``lipstim batch --example``)."""
+    return resources.files("stimuli.batch").joinpath("data", "example.toml").read_text("utf-8")
