@@ -32,7 +32,9 @@ def machine() -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--size", default="640x480")
     ap.add_argument("--gl", default=None)
@@ -47,9 +49,13 @@ def main() -> None:
 
     face = load_face()
     lut = transfer_lut("gamma-2.2", "bt709")
-    poses = [{"jaw_deg": 14.0 * (0.5 - 0.5 * __import__("math").cos(i / 9)), "orbicularis_oris": 0.3}
-             for i in range(args.frames)]
-    renderer = FaceRenderer(face.parts, size=(width, height), backend=args.gl, antialias=args.antialias)
+    poses = [
+        {"jaw_deg": 14.0 * (0.5 - 0.5 * __import__("math").cos(i / 9)), "orbicularis_oris": 0.3}
+        for i in range(args.frames)
+    ]
+    renderer = FaceRenderer(
+        face.parts, size=(width, height), backend=args.gl, antialias=args.antialias
+    )
     t_pose, t_render, t_colour = [], [], []
     frames = []
     t_all = time.perf_counter()
@@ -81,8 +87,10 @@ def main() -> None:
     print(f"render      {ms(t_render):7.2f} ms/frame  (buffer update, draw, readback, downsample)")
     print(f"colour      {ms(t_colour):7.2f} ms/frame  (transfer LUT)")
     print(f"encode      {1000 * t_encode:7.2f} ms/frame  (ffmpeg libx264 medium, measured alone)")
-    print(f"loop        {1000 * loop / args.frames:7.2f} ms/frame = {args.frames / loop:5.1f} fps "
-          "(pose+render+colour, encode overlaps on the other core in lipstim say)")
+    print(
+        f"loop        {1000 * loop / args.frames:7.2f} ms/frame = {args.frames / loop:5.1f} fps "
+        "(pose+render+colour, encode overlaps on the other core in lipstim say)"
+    )
 
 
 if __name__ == "__main__":

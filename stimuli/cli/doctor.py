@@ -26,7 +26,7 @@ KEY_PACKAGES = (
 def _gl_report(backend: str) -> tuple[bool, str]:
     """Create a real context in a child process (a process binds one GL platform)."""
     code = (
-        "from stimuli.render.pyrender_adapter import FaceRenderer\n"
+        "from stimuli.render.renderer import FaceRenderer\n"
         "from stimuli.face.mesh import Part\n"
         "import numpy as np\n"
         "p = Part('t', np.array([[0,0,0],[10,0,0],[0,10,0]],float), np.array([[0,1,2]]),"
@@ -92,6 +92,9 @@ def run_doctor(print_line) -> int:
         print_line(f"  libx264   {'ok' if has_x264 else 'MISSING'}")
         if not has_x264:
             problems.append("the ffmpeg binary has no libx264 encoder")
+        for name, use in (("libvpx-vp9", "--webm video"), ("libopus", "--webm audio")):
+            found = f" {name} " in encoders
+            print_line(f"  {name:<9} {'ok' if found else 'MISSING (' + use + ' unavailable)'}")
     except Exception as exc:
         print_line(f"ffmpeg      MISSING ({exc})")
         problems.append("ffmpeg: run ./run setup")

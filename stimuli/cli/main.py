@@ -60,7 +60,58 @@ def _render_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="OpenGL platform (default: $LIPSTIM_GL or auto)",
     )
-    g.add_argument("--frames", action="store_true", help="also write every frame as an sRGB PNG")
+    g.add_argument(
+        "--antialias",
+        choices=("ssaa2", "msaa4", "none"),
+        default="ssaa2",
+        help="ssaa2: 2x2 supersampling, byte-reproducible (default); msaa4: 4x multisampling",
+    )
+    g.add_argument(
+        "--lighting", default="studio", help="lighting preset: studio or flat (default studio)"
+    )
+    g.add_argument(
+        "--background",
+        default="grey18",
+        help="background preset: grey18, black, white, green (default grey18)",
+    )
+    g.add_argument(
+        "--exposure", type=float, default=1.0, help="linear gain on the whole image (default 1)"
+    )
+    g.add_argument("--webm", action="store_true", help="also write NAME.webm (VP9, Opus audio)")
+    g.add_argument(
+        "--frames",
+        nargs="?",
+        const="png8",
+        default=None,
+        choices=("png8", "png16", "tiff16", "exr-half", "exr-float"),
+        help="also write every frame: png8 (the default when given alone), png16, tiff16 "
+        "(sRGB), exr-half, exr-float (linear light)",
+    )
+    g.add_argument(
+        "--lead-in-ms", type=float, default=0.0, help="neutral frames before the utterance (ms)"
+    )
+    g.add_argument(
+        "--lead-out-ms", type=float, default=0.0, help="neutral frames after the utterance (ms)"
+    )
+
+
+def _audio_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("audio")
+    g.add_argument(
+        "--audio",
+        type=Path,
+        default=None,
+        help="mono 16-bit WAV to mux (t = 0 at the first phoneme frame)",
+    )
+    g.add_argument(
+        "--audio-offset-ms",
+        type=float,
+        default=0.0,
+        help="audio-video offset in ms: positive delays the audio, negative = audio first",
+    )
+    g.add_argument(
+        "--audio-codec", choices=("aac", "flac"), default="aac", help="MP4 audio (default aac)"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -88,12 +139,16 @@ def build_parser() -> argparse.ArgumentParser:
         parents=[common],
         help="render one utterance to video",
         description="Render one utterance: video plus sidecar JSON, tracks CSV and TextGrid.",
-        epilog="example:\n  lipstim say a/b/a -o out/aba.mp4\n  lipstim say 'AA1 M AA1' --fps 30000/1001 -o out/ama.mp4",
+        epilog="examples:\n  lipstim say a/b/a -o out/aba.mp4\n"
+        "  lipstim say 'AA1 M AA1' --fps 30000/1001 -o out/ama.mp4\n"
+        "  lipstim say a/b/a -o out/aba.mp4 --audio aba.wav --audio-offset-ms -40 --webm\n"
+        "  lipstim say a/b/a -o out/aba.mp4 --frames exr-half --antialias msaa4",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("input", help="VCV shorthand (a/b/a) or ARPAbet ('AA1 B AA1')")
     p.add_argument("-o", "--output", required=True, type=Path, help="output video, .mp4")
     _render_options(p)
+    _audio_options(p)
 
     p = sub.add_parser(
         "demo",
@@ -164,6 +219,14 @@ def _version() -> str:
 def _settings(args):
     from stimuli.designs.stimulus import Settings
 
+    audio = {}
+    if getattr(args, "audio", None) is not None:
+        audio = {
+            "audio": args.audio,
+            "audio_offset_ms": args.audio_offset_ms,
+            "audio_codec": args.audio_codec,
+        }
+
     return Settings(
         fps=args.fps,
         size=args.size,
@@ -171,7 +234,15 @@ def _settings(args):
         rate=args.rate,
         crf=args.crf,
         gl=args.gl,
+        antialias=args.antialias,
+        lighting=args.lighting,
+        background=args.background,
+        exposure=args.exposure,
         frames=args.frames,
+        webm=args.webm,
+        lead_in_ms=args.lead_in_ms,
+        lead_out_ms=args.lead_out_ms,
+        **audio,
     )
 
 
@@ -211,6 +282,13 @@ def _say(args) -> int:
         stem = args.output.with_suffix("")
         print(f"wrote {args.output} ({sidecar['frame_count']} frames at {sidecar['fps']} fps)")
         print(f"      {stem}.json, {stem}.tracks.csv, {stem}.TextGrid")
+        files = sidecar["files"]
+        if "webm" in files:
+            print(f"      {stem}.webm")
+        if "frames" in files:
+            print(
+                f"      {files['frames']['count']} frames in {stem.parent / files['frames']['folder']}/"
+            )
     return 0
 
 

@@ -2,20 +2,25 @@
 
 For ``out/aba.mp4`` it writes, each atomically:
 
-* ``out/aba.mp4``: H.264, yuv420p, constant frame rate, BT.709;
-* ``out/aba.tracks.csv``: the tracks, one row per frame (``time`` = n / fps);
+* ``out/aba.mp4``: H.264, yuv420p, constant frame rate, BT.709 (with AAC audio if given);
+* ``out/aba.webm`` (``webm``): VP9 + Opus;
+* ``out/aba_frames/aba_00000.png`` ... (``frames``: png8, png16, tiff16, exr-half, exr-float);
+* ``out/aba.tracks.csv``: the tracks, one row per video frame (``time`` = n / fps);
 * ``out/aba.TextGrid``: phones and events tiers;
-* ``out/aba.json``: the sidecar (inputs, phonemes with times, model and parameters, frame
-  count, fps, encoding, renderer, software versions and the sha256 of every output).
+* ``out/aba.json``: the sidecar (:mod:`stimuli.designs.sidecar`).
+
+Timeline: frame n is shown at n / fps.  ``lead_in_ms`` / ``lead_out_ms`` add neutral (rest
+pose) frames before and after the utterance, and the phoneme times move with them; audio is
+placed against the same frames (:func:`stimuli.encode.audio.place_audio`).
 """
 
 from __future__ import annotations
 
-import json
-import platform
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from importlib import metadata
+import hashlib
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -23,35 +28,34 @@ import numpy as np
 from coarticulation.blending import make_tracks
 from coarticulation.timebase import fps_string, parse_fps
 from coarticulation.tracks import Tracks
-from stimuli.encode.colour import Encoding, encode_frame, mean_luminance, transfer_lut
-from stimuli.encode.ffmpeg import VideoWriter, ffmpeg_version
+from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, write_sidecar
+from stimuli.encode import colour
+from stimuli.encode.audio import Audio, place_audio, read_wav
+from stimuli.encode.background import Background
+from stimuli.encode.ffmpeg import VideoWriter
 from stimuli.encode.files import sha256, write_atomic
-from stimuli.encode.frames import write_png
+from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import Face, load_face
-from stimuli.render.pyrender_adapter import FaceRenderer
+from stimuli.render.renderer import FaceRenderer, RenderedFrame
+from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 from visemes.inventory import load_inventory
 from visemes.parse import segments_from_input
-from visemes.segments import SILENCE
+from visemes.segments import SILENCE, Segment
 from visemes.textgrid import write_textgrid
 
-PACKAGES = (
-    "lipstim",
-    "numpy",
-    "scipy",
-    "trimesh",
-    "pyrender",
-    "PyOpenGL",
-    "OpenImageIO",
-    "colour-science",
-    "imageio-ffmpeg",
-    "praatio",
-)
+VIDEO = "video"
+FRAMES = "frames"
 
 
 @dataclass
 class Settings:
-    """Everything that determines a stimulus besides its input text."""
+    """Everything that determines a stimulus besides its input text.
+
+    ``frames`` is a frame format (``png8``, ``png16``, ``tiff16``, ``exr-half``,
+    ``exr-float``) or None; ``audio`` a WAV path or :class:`~stimuli.encode.audio.Audio`;
+    ``audio_offset_ms`` > 0 delays the audio, < 0 advances it.
+    """
 
     fps: str = "30"
     size: tuple[int, int] = (640, 480)
@@ -62,20 +66,50 @@ class Settings:
     crf: int = 18
     preset: str = "medium"
     gl: str | None = None
-    frames: bool = False
+    antialias: str = "ssaa2"
+    lighting: str = "studio"
+    background: str = "grey18"
+    exposure: float = 1.0
+    frames: str | None = None
+    webm: bool = False
+    webm_crf: int = 31
+    audio: str | Path | Audio | None = None
+    audio_offset_ms: float = 0.0
+    audio_codec: str = "aac"
+    lead_in_ms: float = 0.0
+    lead_out_ms: float = 0.0
     extra: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        if self.frames is True:  # the older flag form: --frames meant 8-bit PNGs
+            self.frames = "png8"
+        elif self.frames is False:
+            self.frames = None
 
-def software_versions() -> dict[str, str]:
-    """Versions of lipstim and its key dependencies, plus Python and ffmpeg."""
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    out["ffmpeg"] = ffmpeg_version()
-    return out
+
+@dataclass
+class Timeline:
+    """The frames of one stimulus: the tracks padded with neutral frames at both ends."""
+
+    fps: Fraction
+    tracks: Tracks  # padded, one row per video frame
+    lead_in_frames: int
+    lead_out_frames: int
+    events: list[tuple[float, str]]
+
+    @property
+    def frame_count(self) -> int:
+        return self.tracks.n_frames
+
+    @property
+    def duration(self) -> Fraction:
+        return Fraction(self.frame_count) / self.fps
+
+
+def _lead_frames(ms: float, fps: Fraction, what: str) -> int:
+    if not math.isfinite(ms) or not 0 <= ms <= 60_000:
+        raise LipstimError(f"{what} {ms} ms must be between 0 and 60000")
+    return math.floor(Fraction(ms).limit_denominator(10**6) / 1000 * fps + Fraction(1, 2))
 
 
 def events_of(tracks: Tracks) -> list[tuple[float, str]]:
@@ -96,6 +130,102 @@ def events_of(tracks: Tracks) -> list[tuple[float, str]]:
                 k = np.flatnonzero(inside)[np.argmax(jaw[inside])]
                 events.append((float(times[k]), f"peak_opening:{seg.symbol}"))
     return sorted(events)
+
+
+def _shift(segments: list[Segment], lead_in: float, end: float) -> list[Segment]:
+    """Segments moved later by ``lead_in`` s, with the leading and trailing silences (added
+    if absent) stretched to cover the lead-in, and to end at ``end``."""
+    out = [replace(s, start=round(s.start + lead_in, 6), end=round(s.end + lead_in, 6))
+           for s in segments]  # fmt: skip
+    if lead_in > 0:
+        if out[0].symbol == SILENCE:
+            out[0] = replace(out[0], start=0.0)
+        else:
+            out.insert(0, Segment(SILENCE, 0.0, out[0].start))
+    if end > out[-1].end + 1e-9:
+        if out[-1].symbol == SILENCE:
+            out[-1] = replace(out[-1], end=round(end, 6))
+        else:
+            out.append(Segment(SILENCE, out[-1].end, round(end, 6)))
+    return out
+
+
+def plan_timeline(text: str, s: Settings) -> Timeline:
+    """Segments, tracks and lead frames for ``text`` (no rendering)."""
+    fps = parse_fps(s.fps)
+    tracks = make_tracks(segments_from_input(text, rate=s.rate), fps=fps, method=s.method)
+    n_in = _lead_frames(s.lead_in_ms, fps, "lead-in")
+    n_out = _lead_frames(s.lead_out_ms, fps, "lead-out")
+    lead_in = float(Fraction(n_in) / fps)
+    events = [(round(t + lead_in, 6), label) for t, label in events_of(tracks)]
+    if n_in or n_out:
+        rest = np.zeros((1, len(tracks.channels)))
+        values = np.vstack([np.repeat(rest, n_in, 0), tracks.values, np.repeat(rest, n_out, 0)])
+        total = tracks.n_frames + n_in + n_out
+        segments = _shift(tracks.segments, lead_in, float(Fraction(total) / fps))
+        tracks = Tracks(fps, tracks.channels, values, segments, tracks.method, tracks.params)
+    return Timeline(fps, tracks, n_in, n_out, events)
+
+
+def face_table(s: Settings) -> dict:
+    """The face's TOML data (its colours and materials, for the renderer)."""
+    return dict(load_table("stimuli.face", s.face).data)
+
+
+def make_renderer(face: Face, s: Settings, outputs, exposure: float | None = None) -> FaceRenderer:
+    """The renderer for ``face`` with ``s``'s view, size, lights and anti-aliasing."""
+    return FaceRenderer(
+        face.parts,
+        view=s.view,
+        size=s.size,
+        backend=s.gl,
+        antialias=s.antialias,
+        outputs=outputs,
+        landmarks=face.landmarks,
+        lighting=s.lighting,
+        background=s.background,
+        exposure=s.exposure if exposure is None else exposure,
+        face_table=face_table(s),
+    )
+
+
+def render_frames(
+    timeline: Timeline, face: Face, renderer: FaceRenderer, measure: list | None = None
+) -> Iterator[RenderedFrame]:
+    """Each frame of ``timeline`` rendered, in order; lip apertures appended to ``measure``."""
+    rest = face.pose({})
+    n_in, n_body = timeline.lead_in_frames, timeline.frame_count - timeline.lead_out_frames
+    for n in range(timeline.frame_count):
+        posed = face.pose(timeline.tracks.frame(n)) if n_in <= n < n_body else rest
+        if measure is not None:
+            measure.append(round(face.lip_aperture(posed["skin"]), 4))
+        yield renderer.render_frame(posed)
+
+
+def _frame_writer(directory: Path, stem: str, fmt, fps: Fraction, digests: dict) -> Background:
+    def work(item):
+        n, image = item
+        path = directory / f"{stem}_{n:05d}{fmt.suffix}"
+        meta = {
+            "lipstim:stimulus": stem,
+            "lipstim:frame": n,
+            "lipstim:time": Fraction(n) / fps,
+            "lipstim:time_s": float(Fraction(n) / fps),
+            "lipstim:fps": fps_string(fps),
+            "lipstim:encoding": colour.TRANSFERS[fmt.transfer],
+        }
+        if fmt.suffix == ".exr":
+            meta["FramesPerSecond"] = fps
+        write_frame(path, image, fmt, meta)
+        digests[f"{directory.name}/{path.name}"] = sha256(path)
+
+    return Background(work, depth=4, name="lipstim-frames")
+
+
+def _audio(s: Settings) -> Audio | None:
+    if s.audio is None:
+        return None
+    return s.audio if isinstance(s.audio, Audio) else read_wav(s.audio)
 
 
 def render_stimulus(
@@ -119,70 +249,90 @@ def render_stimulus(
     out_path = Path(out_path)
     if out_path.suffix.lower() != ".mp4":
         raise LipstimError(f"output '{out_path}' must end in .mp4")
+    fmt = frame_format(s.frames) if s.frames else None
+    timeline = plan_timeline(text, s)
+    fps = timeline.fps
+    audio = _audio(s)
+    face = face or load_face(s.face)
+    outputs = [colour.output(VIDEO, "bt709", "uint8")]
+    if fmt is not None:
+        outputs.append(colour.output(FRAMES, fmt.transfer, fmt.dtype))
+    placed, audio_record = None, None
+    if audio is not None:
+        placed, audio_record = place_audio(
+            audio, timeline.frame_count, fps, s.audio_offset_ms, timeline.lead_in_frames
+        )
     out_path.parent.mkdir(parents=True, exist_ok=True)
     stem = out_path.with_suffix("")
-    fps = parse_fps(s.fps)
-    segments = segments_from_input(text, rate=s.rate)
-    tracks = make_tracks(segments, fps=fps, method=s.method)
-    segments = tracks.segments  # the lead-out silence now ends with the last frame
-    face = face or load_face(s.face)
-    encoding = Encoding("gamma-2.2", "bt709")
-    lut = transfer_lut(encoding.source, encoding.transfer)
-    png_lut = transfer_lut(encoding.source, "srgb") if s.frames else None
+    webm_path = stem.with_name(stem.name + ".webm") if s.webm else None
     frames_dir = stem.parent / f"{stem.name}_frames"
-    if s.frames:
-        frames_dir.mkdir(exist_ok=True)
+    frame_digests: dict[str, str] = {}
 
-    luminance = []
-    lip_aperture = []
-    with FaceRenderer(face.parts, view=s.view, size=s.size, backend=s.gl) as renderer:
-        with VideoWriter(out_path, s.size, fps, crf=s.crf, preset=s.preset) as video:
-            for n in range(tracks.n_frames):
-                posed = face.pose(tracks.frame(n))
-                lip_aperture.append(round(face.lip_aperture(posed["skin"]), 4))
-                frame = renderer.render(posed)
-                luminance.append(round(mean_luminance(frame), 6))
-                video.write(encode_frame(frame, lut))
-                if s.frames:
-                    write_png(
-                        frames_dir / f"{stem.name}_{n:05d}.png",
-                        encode_frame(frame, png_lut),
-                        {
-                            "lipstim:stimulus": stem.name,
-                            "lipstim:frame": str(n),
-                            "lipstim:time": repr(float(n / fps)),
-                            "lipstim:fps": fps_string(fps),
-                        },
-                    )
+    luminance, lip_aperture = [], []
+    with make_renderer(face, s, outputs) as renderer:
+        frame_files = None
+        if fmt is not None:
+            frames_dir.mkdir(exist_ok=True)
+            frame_files = _frame_writer(frames_dir, stem.name, fmt, fps, frame_digests)
+        video = VideoWriter(
+            out_path, s.size, fps, crf=s.crf, preset=s.preset, webm=webm_path,
+            webm_crf=s.webm_crf, audio=(placed, audio_record["rate_hz"]) if audio else None,
+            audio_codec=s.audio_codec,
+        )  # fmt: skip
+        try:
+            for n, frame in enumerate(render_frames(timeline, face, renderer, lip_aperture)):
+                luminance.append(round(frame.mean_luminance, 6))
+                video.write(frame.images[VIDEO])
+                if frame_files is not None:
+                    frame_files.put((n, frame.images[FRAMES]))
                 if progress:
-                    progress(n + 1, tracks.n_frames)
-        render_info = {
-            "backend": renderer.backend,
-            "gl_renderer": renderer.gl_renderer,
-            "gl_version": renderer.gl_version,
-            "antialias": renderer.antialias,
-            "msaa_samples": renderer.msaa_samples,
-            "view": s.view,
-            "width": s.size[0],
-            "height": s.size[1],
-        }
+                    progress(n + 1, timeline.frame_count)
+            if frame_files is not None:
+                frame_files.close()
+            video_paths = video.close()
+        except BaseException:
+            video.abort()
+            if frame_files is not None:
+                frame_files.abandon()
+            raise
+        render_info = renderer.describe()
 
+    tracks = timeline.tracks
     tracks_path = write_atomic(stem.with_name(stem.name + ".tracks.csv"), tracks.to_csv())
     grid_path = write_textgrid(
         stem.with_name(stem.name + ".TextGrid"),
-        segments,
-        events_of(tracks),
-        end=float(tracks.n_frames / fps),
+        tracks.segments,
+        timeline.events,
+        end=float(timeline.duration),
     )
-    outputs = {p.name: sha256(p) for p in (out_path, tracks_path, grid_path)}
+    outputs_written = [*video_paths, tracks_path, grid_path]
+    digests = {p.name: sha256(p) for p in outputs_written}
+    digests.update(dict(sorted(frame_digests.items())))
+    files = {"video": out_path.name, "tracks": tracks_path.name, "textgrid": grid_path.name}
+    encoding = {
+        "video": {**colour.describe("bt709", "8-bit"), **video.targets[0].describe()},
+    }
+    if webm_path is not None:
+        files["webm"] = webm_path.name
+        encoding["webm"] = {**colour.describe("bt709", "8-bit"), **video.targets[1].describe()}
+    if fmt is not None:
+        files["frames"] = {
+            "folder": frames_dir.name,
+            "pattern": f"{stem.name}_%05d{fmt.suffix}",
+            "count": timeline.frame_count,
+        }
+        encoding["frames"] = {"format": fmt.name, **colour.describe(fmt.transfer, fmt.bits)}
     sidecar = {
-        "format": "lipstim-stimulus/1",
+        "format": FORMAT,
         "input": text,
         "fps": fps_string(fps),
-        "frame_count": tracks.n_frames,
-        "duration_s": round(float(tracks.n_frames / fps), 9),
-        "phonemes": [seg.as_dict() for seg in segments],
-        "events": [{"time": round(t, 6), "label": lab} for t, lab in events_of(tracks)],
+        "frame_count": timeline.frame_count,
+        "duration_s": round(float(timeline.duration), 9),
+        "frame_time": "frame n is shown at n / fps seconds",
+        "lead_in_frames": timeline.lead_in_frames,
+        "lead_out_frames": timeline.lead_out_frames,
+        "phonemes": [seg.as_dict() for seg in tracks.segments],
+        "events": [{"time": t, "label": lab} for t, lab in timeline.events],
         "model": {
             "muscle_model": "waters1987",
             "blending": tracks.method,
@@ -192,19 +342,28 @@ def render_stimulus(
             "rig": face.rig,
             "speaking_rate": s.rate,
         },
+        "settings": settings_record(s),
         "render": render_info,
-        "encoding": {
-            **encoding.describe(),
-            "video": "h264 yuv420p bt709 tv-range cfr",
-            "crf": s.crf,
-            "preset": s.preset,
+        "encoding": encoding,
+        "measures": {
+            "lip_aperture_mm": lip_aperture,
+            "mean_luminance": luminance,
+            "mean_luminance_overall": round(float(np.mean(luminance)), 6),
+            "luminance_definition": "relative luminance Y (BT.709 weights) of linear light "
+            "clipped to [0, 1], mean over the frame",
         },
-        "measures": {"lip_aperture_mm": lip_aperture, "mean_luminance": luminance},
         "software": software_versions(),
-        "files": {"video": out_path.name, "tracks": tracks_path.name, "textgrid": grid_path.name},
-        "sha256": outputs,
+        "files": files,
+        "sha256": digests,
     }
-    write_atomic(
-        stem.with_name(stem.name + ".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n"
-    )
+    if audio_record is not None:
+        sidecar["audio_offset_ms"] = audio_record["audio_offset_ms"]
+        sidecar["audio"] = {
+            **audio_record,
+            "codec_mp4": s.audio_codec,
+            "codec_webm": "opus" if s.webm else None,
+            "source": str(s.audio) if isinstance(s.audio, str | Path) else "samples",
+            "source_sha256": hashlib.sha256(audio.samples.tobytes()).hexdigest(),
+        }
+    write_sidecar(stem.with_name(stem.name + ".json"), sidecar)
     return sidecar

@@ -1,74 +1,143 @@
 """Colour encoding, the one module that uses colour-science.
 
-colour-science is too slow for the per-frame loop (100-200 ms per 640x480 frame), so it is
-used once to build 256-entry lookup tables from the renderer's output encoding to a file's
-transfer function; applying a table to a frame is a single indexing operation.
+lipstim renders in linear light (BT.709 / sRGB primaries, D65) and encodes once, per output:
+
+* **video**: the ITU-R BT.709 OETF, then (in ffmpeg) the BT.709 R'G'B' -> Y'CbCr matrix in
+  limited range, and the stream tagged bt709;
+* **images** (PNG, TIFF): the IEC 61966-2-1 sRGB encoding (inverse EOTF), 8 or 16 bits;
+* **EXR**: linear light, half or float, unencoded.
+
+colour-science is far too slow for the per-frame loop (100-200 ms per 640x480 frame), so it
+only *builds* tables, once: a transfer table sampled at L = (k / (N - 1))**2 (dense where the
+curves are steep), which the renderer's resolve pass interpolates on the GPU, and the exact
+256-entry inverse of each 8-bit encoding.  Tests verify the tables against colour-science's
+own functions and the rendered code values against the standards' formulas.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
 from functools import lru_cache
 
 import numpy as np
 
+from stimuli.render.renderer import Output
 from visemes.errors import LipstimError
 
-# file transfer function -> description recorded in sidecars
+TABLE_SIZE = 4096
+# transfer -> description recorded in sidecars
 TRANSFERS = {
-    "srgb": "IEC 61966-2-1 sRGB",
+    "srgb": "IEC 61966-2-1 sRGB (inverse EOTF)",
     "bt709": "ITU-R BT.709 OETF",
-    "linear": "linear light",
+    "linear": "linear light (scene-referred, unencoded)",
 }
-SOURCES = ("gamma-2.2",)
+PRIMARIES = "ITU-R BT.709 / sRGB, D65"
 
 
-@dataclass(frozen=True)
-class Encoding:
-    """How pixel values relate to light: ``source`` (renderer output) -> ``transfer`` (file)."""
+def _encode(transfer: str, linear: np.ndarray) -> np.ndarray:
+    import colour
 
-    source: str
-    transfer: str
+    if transfer == "srgb":
+        return np.asarray(colour.models.eotf_inverse_sRGB(linear), dtype=np.float64)
+    if transfer == "bt709":
+        return np.asarray(colour.models.oetf_BT709(linear), dtype=np.float64)
+    raise LipstimError(f"unknown transfer '{transfer}'; valid: srgb, bt709 (or linear for EXR)")
 
-    def describe(self) -> dict:
-        return {
-            "renderer_output": self.source,
-            "transfer": self.transfer,
-            "transfer_description": TRANSFERS[self.transfer],
-            "primaries": "bt709",
-        }
+
+def _decode(transfer: str, code: np.ndarray) -> np.ndarray:
+    import colour
+
+    if transfer == "srgb":
+        return np.asarray(colour.models.eotf_sRGB(code), dtype=np.float64)
+    if transfer == "bt709":
+        return np.asarray(colour.models.oetf_inverse_BT709(code), dtype=np.float64)
+    raise LipstimError(f"unknown transfer '{transfer}'; valid: srgb, bt709")
 
 
 @lru_cache(maxsize=8)
-def transfer_lut(source: str, transfer: str) -> np.ndarray:
-    """``(256,)`` uint8 table: renderer code value -> file code value.
+def transfer_table(transfer: str, size: int = TABLE_SIZE) -> np.ndarray:
+    """``(size,)`` float32 code values in [0, 1] of ``transfer`` at L = (k / (size - 1))**2.
 
-    ``source`` ``"gamma-2.2"`` decodes as L = V**2.2 (pyrender's shader writes V = L**(1/2.2));
-    ``transfer`` ``"srgb"`` or ``"bt709"`` encodes with colour-science's sRGB inverse EOTF or
-    BT.709 OETF.  Raises LipstimError for an unknown name.
+    Interpolating linearly in sqrt(L), where the curves are nearly straight, stays within
+    0.0002 of an 8-bit and 0.05 of a 16-bit sRGB code; for BT.709 within 0.04 of an 8-bit
+    code, the worst case being the interval holding the OETF's small step at L = 0.018.
     """
+    u = np.arange(size, dtype=np.float64) / (size - 1)
+    table = _encode(transfer, u * u).astype(np.float32)
+    table.flags.writeable = False
+    return table
+
+
+@lru_cache(maxsize=8)
+def inverse_table(transfer: str) -> np.ndarray:
+    """``(256,)`` float32 linear light of each 8-bit code of ``transfer``."""
+    table = _decode(transfer, np.arange(256, dtype=np.float64) / 255.0).astype(np.float32)
+    table.flags.writeable = False
+    return table
+
+
+def output(name: str, transfer: str, dtype: str) -> Output:
+    """A renderer output: ``transfer`` ``bt709``/``srgb`` with ``uint8``/``uint16``, or
+    ``linear`` with ``float16``/``float32``."""
+    if transfer == "linear":
+        if not dtype.startswith("float"):
+            raise LipstimError(f"linear output '{name}' must be float16 or float32")
+        return Output(name, "linear", dtype)
+    if dtype not in ("uint8", "uint16"):
+        raise LipstimError(f"{transfer} output '{name}' must be uint8 or uint16, not {dtype}")
+    return Output(
+        name,
+        transfer,
+        dtype,
+        table=transfer_table(transfer),
+        inverse=inverse_table(transfer) if dtype == "uint8" else None,
+    )
+
+
+def describe(transfer: str, bits: str) -> dict:
+    """The sidecar's record of one file's colour encoding."""
+    return {
+        "transfer": transfer,
+        "transfer_description": TRANSFERS[transfer],
+        "primaries": PRIMARIES,
+        "sample_format": bits,
+    }
+
+
+def luminance_weights() -> np.ndarray:
+    """Relative luminance Y of linear BT.709 RGB: the Y row of colour-science's RGB->XYZ
+    matrix for ITU-R BT.709 (0.2126, 0.7152, 0.0722)."""
     import colour
 
-    if source not in SOURCES:
-        raise LipstimError(f"unknown renderer encoding '{source}'; valid: {', '.join(SOURCES)}")
-    if transfer not in ("srgb", "bt709"):
-        raise LipstimError(f"unknown transfer '{transfer}' for 8-bit output; valid: srgb, bt709")
-    code = np.arange(256) / 255.0
-    linear = colour.models.gamma_function(code, 2.2)
-    if transfer == "srgb":
-        encoded = colour.models.eotf_inverse_sRGB(linear)
+    return np.asarray(colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ[1])
+
+
+def mean_luminance(image: np.ndarray, transfer: str) -> float:
+    """Mean relative luminance of an image (for checks; the renderer measures each frame on
+    the GPU): ``uint8`` decoded through :func:`inverse_table`, floats taken as linear."""
+    if transfer == "linear":
+        lin = np.clip(np.asarray(image, dtype=np.float64), 0.0, 1.0)
+    elif image.dtype == np.uint8:
+        lin = inverse_table(transfer).astype(np.float64)[image]
     else:
-        encoded = colour.models.oetf_BT709(linear)
-    return np.clip(np.round(np.asarray(encoded) * 255.0), 0, 255).astype(np.uint8)
+        lin = _decode(transfer, np.asarray(image, dtype=np.float64) / 65535.0)
+    return float(np.mean(lin @ luminance_weights()))
 
 
-def encode_frame(frame: np.ndarray, lut: np.ndarray) -> np.ndarray:
-    """Apply a transfer table: ``(H, W, 3)`` uint8 -> ``(H, W, 3)`` uint8."""
-    return lut[frame]
+def equalising_exposures(
+    measured: Mapping[str, float], target: float, exposures: Mapping[str, float] | None = None
+) -> dict[str, float]:
+    """The exposure that brings each stimulus's mean luminance to ``target``.
 
-
-def mean_luminance(frame: np.ndarray, lut_to_linear: np.ndarray | None = None) -> float:
-    """Mean relative luminance Y (BT.709 weights) of an 8-bit frame in the renderer encoding."""
-    lin = lut_to_linear if lut_to_linear is not None else (np.arange(256) / 255.0) ** 2.2
-    rgb = lin[frame]
-    return float(np.mean(rgb @ np.array([0.2126, 0.7152, 0.0722])))
+    ``measured[name]`` is the mean relative luminance (0..1) rendered at ``exposures[name]``
+    (default 1).  Luminance is proportional to exposure until pixels clip at 1, so this is
+    exact without clipping and a step of a secant iteration with it.
+    """
+    if not 0.0 < target < 1.0:
+        raise LipstimError(f"target luminance {target} must be between 0 and 1 (e.g. 0.15)")
+    out = {}
+    for name, y in measured.items():
+        if not y > 0.0:
+            raise LipstimError(f"stimulus '{name}' has mean luminance {y}; it cannot be scaled")
+        out[name] = float((exposures or {}).get(name, 1.0)) * target / float(y)
+    return out

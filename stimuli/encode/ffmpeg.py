@@ -1,27 +1,53 @@
 """Video encoding, the one module that runs ffmpeg (the pinned binary of imageio-ffmpeg).
 
-Frames are piped as raw RGB into ``ffmpeg``, which runs as a separate process, so encoding
-overlaps rendering on a second core.  The output is H.264 in MP4, yuv420p, constant frame
-rate, the RGB->Y'CbCr matrix BT.709 with limited range, and the stream tagged bt709
-(``color_space``, ``color_primaries``, ``color_transfer``).  Without the explicit matrix
-ffmpeg would use BT.601.  Settings that affect the bytes are fixed (thread count, bitexact
-muxing), so the same frames give the same file.
+Frames are piped as raw RGB (already BT.709-encoded code values) into one ``ffmpeg``
+process, which writes every requested file from that one stream:
 
-The file is written under a temporary name in the same folder and renamed into place only
-when ffmpeg has succeeded: a killed or failed run never leaves a finished-looking file.
+* **MP4**: H.264 (libx264), yuv420p, constant frame rate, ``+faststart``; audio AAC (or
+  FLAC) when there is audio;
+* **WebM** (optional): VP9 (libvpx-vp9, constant quality), yuv420p; audio Opus.
+
+Both use the BT.709 R'G'B' -> Y'CbCr matrix in limited range, with the stream tagged bt709
+(``color_space``, ``color_primaries``, ``color_transfer``); without the explicit matrix ffmpeg
+would use BT.601.  Settings that affect the bytes are fixed (thread counts, bitexact muxing),
+so the same frames give the same files.  Audio comes in as a WAV already placed on the
+video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and muxes it.
+
+ffmpeg runs in its own process and a writer thread feeds its pipe
+(:class:`~stimuli.encode.background.Background`), so the render loop never waits on the
+pipe and encoding overlaps rendering on the second core.
+
+Each file is written under a temporary name in its folder and renamed into place only when
+ffmpeg has succeeded: a killed or failed run never leaves a finished-looking file.
 """
 
 from __future__ import annotations
 
 import os
 import subprocess
+from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from stimuli.encode.audio import write_temp_wav
+from stimuli.encode.background import Background
 from visemes.errors import LipstimError
+
+AUDIO_CODECS = {"aac": ("aac", ["-b:a", "192k"]), "flac": ("flac", [])}
+COLOUR_FILTER = (
+    "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,"
+    "format=yuv420p,"
+    "setparams=range=tv:color_primaries=bt709:color_trc=bt709:colorspace=bt709"
+)
+COLOUR_TAGS = [
+    "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709",
+    "-color_range", "tv",
+]  # fmt: skip
+BITEXACT = ["-map_metadata", "-1", "-fflags", "+bitexact", "-flags:v", "+bitexact",
+            "-flags:a", "+bitexact"]  # fmt: skip
 
 
 @lru_cache(maxsize=1)
@@ -41,125 +67,208 @@ def ffmpeg_version() -> str:
     return out.stdout.splitlines()[0]
 
 
-def h264_args(width: int, height: int, fps: Fraction, crf: int, preset: str) -> list[str]:
-    """The ffmpeg command line for raw RGB24 on stdin -> H.264 MP4 (BT.709, CFR)."""
+@dataclass(frozen=True)
+class Target:
+    """One file ffmpeg writes: ``codec`` ``h264`` (MP4) or ``vp9`` (WebM), at quality
+    ``crf`` (x264 0..51, VP9 0..63), x264 ``preset``."""
+
+    path: Path
+    codec: str = "h264"
+    crf: int = 18
+    preset: str = "medium"
+
+    def describe(self) -> dict:
+        if self.codec == "h264":
+            return {
+                "codec": "h264 (libx264)",
+                "container": "mp4",
+                "crf": self.crf,
+                "preset": self.preset,
+                "pix_fmt": "yuv420p",
+                "matrix": "bt709",
+                "range": "tv",
+                "frame_rate_mode": "cfr",
+                "faststart": True,
+            }
+        return {
+            "codec": "vp9 (libvpx-vp9)",
+            "container": "webm",
+            "crf": self.crf,
+            "deadline": "good",
+            "cpu_used": 4,
+            "pix_fmt": "yuv420p",
+            "matrix": "bt709",
+            "range": "tv",
+            "timestamps": "1 ms (Matroska)",
+        }
+
+
+def input_args(width: int, height: int, fps: Fraction, audio_wav: Path | None) -> list[str]:
+    """ffmpeg's global and input options: raw RGB24 frames on stdin, then the audio WAV."""
     rate = f"{fps.numerator}/{fps.denominator}"
-    return [
-        ffmpeg_exe(),
-        "-hide_banner",
-        "-loglevel",
-        "error",
-        "-nostdin",
-        "-y",
-        "-f",
-        "rawvideo",
-        "-pix_fmt",
-        "rgb24",
-        "-s",
-        f"{width}x{height}",
-        "-framerate",
-        rate,
-        "-i",
-        "pipe:0",
-        "-vf",
-        "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,"
-        "format=yuv420p,"
-        "setparams=range=tv:color_primaries=bt709:color_trc=bt709:colorspace=bt709",
-        "-c:v",
-        "libx264",
-        "-preset",
-        preset,
-        "-crf",
-        str(crf),
-        "-threads",
-        "2",
-        "-pix_fmt",
-        "yuv420p",
-        "-colorspace",
-        "bt709",
-        "-color_primaries",
-        "bt709",
-        "-color_trc",
-        "bt709",
-        "-color_range",
-        "tv",
-        "-fps_mode",
-        "cfr",
-        "-r",
-        rate,
-        "-movflags",
-        "+faststart",
-        "-map_metadata",
-        "-1",
-        "-fflags",
-        "+bitexact",
-        "-flags:v",
-        "+bitexact",
-        "-f",
-        "mp4",
-    ]
+    args = [ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-nostdin", "-y",
+            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
+            "-framerate", rate, "-i", "pipe:0"]  # fmt: skip
+    if audio_wav is not None:
+        args += ["-i", str(audio_wav)]
+    return args
+
+
+def output_args(target: Target, fps: Fraction, audio_codec: str | None) -> list[str]:
+    """The options for one output file (without its path)."""
+    rate = f"{fps.numerator}/{fps.denominator}"
+    args = ["-map", "0:v:0"] + (["-map", "1:a:0"] if audio_codec else [])
+    args += ["-vf", COLOUR_FILTER]
+    if target.codec == "h264":
+        args += ["-c:v", "libx264", "-preset", target.preset, "-crf", str(target.crf),
+                 "-threads", "2"]  # fmt: skip
+    else:
+        args += ["-c:v", "libvpx-vp9", "-crf", str(target.crf), "-b:v", "0",
+                 "-deadline", "good", "-cpu-used", "4", "-row-mt", "0", "-threads", "2",
+                 "-tile-columns", "0"]  # fmt: skip
+    args += ["-pix_fmt", "yuv420p", *COLOUR_TAGS, "-fps_mode", "cfr", "-r", rate]
+    if audio_codec:
+        if target.codec == "h264":
+            name, extra = AUDIO_CODECS[audio_codec]
+            args += ["-c:a", name, *extra]
+        else:
+            args += ["-c:a", "libopus", "-b:a", "128k"]
+        args += ["-ac", "1"]
+    if target.codec == "h264":
+        args += ["-movflags", "+faststart"]
+    args += [*BITEXACT, "-f", "mp4" if target.codec == "h264" else "webm"]
+    return args
 
 
 class VideoWriter:
-    """Write frames to an H.264 MP4, atomically.
+    """Write frames to an H.264 MP4 (and optionally a WebM beside it), atomically.
 
     Parameters
     ----------
-    path : the final file (``.mp4``).
+    path : the MP4 (``.mp4``).
     size : (width, height), even.
     fps : exact frame rate.
-    crf : x264 constant rate factor, 0..51 (18 = visually lossless).
+    crf : x264 constant rate factor, 0..51 (18 is visually lossless).
     preset : x264 preset (``medium``).
+    webm : also write this ``.webm`` (VP9 at ``webm_crf``, 0..63; Opus audio).
+    audio : ``(int16 samples, rate)`` already placed on the video's timeline, or None.
+    audio_codec : ``aac`` (default) or ``flac`` for the MP4.
+    queue_depth : frames that may wait for the pipe.
 
-    Use as a context manager; :meth:`write` takes ``(height, width, 3)`` uint8 frames.
+    Use as a context manager; :meth:`write` takes ``(height, width, 3)`` uint8 frames, which
+    must not be modified afterwards (they are written from another thread).
     """
 
-    def __init__(self, path, size, fps: Fraction, crf: int = 18, preset: str = "medium"):
+    def __init__(
+        self,
+        path,
+        size,
+        fps: Fraction,
+        crf: int = 18,
+        preset: str = "medium",
+        webm=None,
+        webm_crf: int = 31,
+        audio: tuple[np.ndarray, int] | None = None,
+        audio_codec: str = "aac",
+        queue_depth: int = 4,
+    ):
         self.path = Path(path)
         self.width, self.height = size
         if self.width % 2 or self.height % 2:
             raise LipstimError(f"video size {self.width}x{self.height} must be even for yuv420p")
         if not 0 <= crf <= 51:
-            raise LipstimError(f"crf {crf} is outside 0..51")
-        self.fps = fps
+            raise LipstimError(f"crf {crf} is outside 0..51 (H.264)")
+        if webm is not None and not 0 <= webm_crf <= 63:
+            raise LipstimError(f"webm crf {webm_crf} is outside 0..63 (VP9)")
+        if audio_codec not in AUDIO_CODECS:
+            raise LipstimError(
+                f"unknown audio codec '{audio_codec}'; valid: {', '.join(AUDIO_CODECS)}"
+            )
+        self.fps = Fraction(fps)
         self.frames = 0
-        self._tmp = self.path.with_name(f".{self.path.name}.partial-{os.getpid()}")
-        args = [*h264_args(self.width, self.height, fps, crf, preset), str(self._tmp)]
-        self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        self.targets = [Target(self.path, "h264", crf, preset)]
+        if webm is not None:
+            self.targets.append(Target(Path(webm), "vp9", webm_crf))
+        self._tmp = {t.path: t.path.with_name(f".{t.path.name}.partial-{os.getpid()}")
+                     for t in self.targets}  # fmt: skip
+        self._wav = None
+        if audio is not None:
+            samples, rate = audio
+            self._wav = write_temp_wav(self.path, samples, rate)
+        args = input_args(self.width, self.height, self.fps, self._wav)
+        for t in self.targets:
+            args += [
+                *output_args(t, self.fps, audio_codec if audio else None),
+                str(self._tmp[t.path]),
+            ]
+        self.command = args
+        try:
+            self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        except OSError:
+            self._cleanup()
+            raise
+        self._pipe = Background(self._send, depth=queue_depth, name="lipstim-ffmpeg")
+
+    def _send(self, frame: np.ndarray) -> None:
+        self._proc.stdin.write(memoryview(frame).cast("B"))
 
     def write(self, frame: np.ndarray) -> None:
         if frame.shape != (self.height, self.width, 3) or frame.dtype != np.uint8:
             raise ValueError(f"frame must be ({self.height}, {self.width}, 3) uint8")
         try:
-            self._proc.stdin.write(np.ascontiguousarray(frame).tobytes())
-        except BrokenPipeError:
+            self._pipe.put(np.ascontiguousarray(frame))
+        except (BrokenPipeError, OSError):
             self._fail()
         self.frames += 1
 
-    def _fail(self):
+    def _stderr(self) -> str:
         err = self._proc.stderr.read().decode(errors="replace").strip() if self._proc.stderr else ""
-        self.abort()
-        raise LipstimError(
-            f"ffmpeg failed writing {self.path}: {err.splitlines()[-1] if err else 'no message'}"
-        )
+        return err.splitlines()[-1] if err else f"exit status {self._proc.returncode}"
 
-    def close(self) -> Path:
-        """Finish the file and move it into place; returns its path."""
-        self._proc.stdin.close()
-        err = self._proc.stderr.read().decode(errors="replace").strip()
-        if self._proc.wait() != 0:
-            self._tmp.unlink(missing_ok=True)
-            last = err.splitlines()[-1] if err else f"exit status {self._proc.returncode}"
-            raise LipstimError(f"ffmpeg failed writing {self.path}: {last}")
-        os.replace(self._tmp, self.path)
-        return self.path
-
-    def abort(self) -> None:
-        """Stop ffmpeg and remove the partial file."""
+    def _fail(self):
+        self._pipe.abandon()
         if self._proc.poll() is None:
             self._proc.kill()
         self._proc.wait()
-        self._tmp.unlink(missing_ok=True)
+        last = self._stderr()
+        self._cleanup()
+        raise LipstimError(f"ffmpeg failed writing {self.path}: {last}")
+
+    def close(self) -> list[Path]:
+        """Finish the files and move them into place; returns their paths."""
+        try:
+            self._pipe.close()
+        except (BrokenPipeError, OSError):
+            self._fail()
+        self._proc.stdin.close()
+        if self._proc.wait() != 0:
+            last = self._stderr()
+            self._cleanup()
+            raise LipstimError(f"ffmpeg failed writing {self.path}: {last}")
+        self._proc.stderr.close()
+        for final, tmp in self._tmp.items():
+            os.replace(tmp, final)
+        self._cleanup()
+        return [t.path for t in self.targets]
+
+    def _cleanup(self) -> None:
+        for tmp in self._tmp.values():
+            tmp.unlink(missing_ok=True)
+        if self._wav is not None:
+            self._wav.unlink(missing_ok=True)
+
+    def abort(self) -> None:
+        """Stop ffmpeg and remove the partial files."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+        self._pipe.abandon()
+        self._proc.wait()
+        for stream in (self._proc.stdin, self._proc.stderr):
+            try:
+                stream.close()
+            except (BrokenPipeError, OSError):
+                pass
+        self._cleanup()
 
     def __enter__(self):
         return self

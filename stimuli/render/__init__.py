@@ -1,5 +1,7 @@
-"""stimuli.render: headless OpenGL rendering of posed faces (pyrender behind one adapter).
+"""stimuli.render: headless OpenGL rendering of posed faces.
 
-Modules: ``platform`` (EGL / OSMesa choice), ``pyrender_adapter`` (:class:`FaceRenderer`,
-view presets).
+Modules: ``platform`` (EGL / OSMesa choice), ``pyrender_adapter`` (contexts from pyrender,
+PyOpenGL helpers), ``renderer`` (:class:`FaceRenderer`, lipstim's draw path), ``shaders``
+(GLSL), ``scene`` (views, framing, lights, backgrounds), ``materials`` (Blinn-Phong per part),
+``baselines`` (the benchmark's floor and naive renderers).
 """

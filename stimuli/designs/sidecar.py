@@ -1,0 +1,66 @@
+"""The sidecar: everything needed to know what a stimulus is and to make it again.
+
+``NAME.json`` beside ``NAME.mp4`` records the input and every setting, the timeline (``fps``
+as an exact fraction, ``frame_count``, lead-in/out, phonemes and events with times), the
+model, method and every parameter, the face and rig, the view, camera, lights, materials,
+resolution and anti-aliasing, the colour encoding of each file, the audio placement
+(``audio_offset_ms`` and the samples it became), per-frame measures (lip aperture, mean
+luminance), software and dependency versions, and the sha256 of every file written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+from importlib import metadata
+from pathlib import Path
+
+from stimuli.encode.ffmpeg import ffmpeg_version
+from stimuli.encode.files import write_atomic
+
+FORMAT = "lipstim-stimulus/2"
+PACKAGES = (
+    "lipstim",
+    "numpy",
+    "scipy",
+    "trimesh",
+    "pyrender",
+    "PyOpenGL",
+    "OpenImageIO",
+    "colour-science",
+    "imageio-ffmpeg",
+    "praatio",
+)
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of lipstim and its key dependencies, plus Python and ffmpeg."""
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    out["ffmpeg"] = ffmpeg_version()
+    return out
+
+
+def settings_record(settings) -> dict:
+    """The settings as given, JSON-ready (audio given as samples is summarised)."""
+    out = {}
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if f.name == "audio" and value is not None and not isinstance(value, str | Path):
+            value = f"<{len(value.samples)} samples at {value.rate} Hz>"
+        elif isinstance(value, Path):
+            value = str(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[f.name] = value
+    return out
+
+
+def write_sidecar(path: Path, sidecar: dict) -> Path:
+    """Write the sidecar JSON (sorted keys, indented), atomically."""
+    return write_atomic(path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")

@@ -1,0 +1,547 @@
+"""lipstim's draw path: :class:`FaceRenderer` draws a face's parts with its own OpenGL program.
+
+Why its own draw path: pyrender's forward renderer shades with a PBR shader that ends in
+``pow(colour, 1/2.2)``, hard-codes 4x MSAA, always reads the depth buffer back and rebuilds
+nothing when vertices change.  lipstim keeps pyrender for what it does well (creating EGL
+device and OSMesa contexts, :mod:`pyrender.platforms`) and draws with a small program of its
+own (:mod:`stimuli.render.shaders`): Blinn-Phong in linear light, every part in one vertex
+buffer that is overwritten in place each frame (``glBufferSubData``), anti-aliasing resolved
+in linear light, and each output encoded once, by a table, on the GPU.  Only the colour
+attachments are read back.
+
+Contexts come from :mod:`stimuli.render.pyrender_adapter`, which owns the pyrender
+workarounds.  Anti-aliasing: ``ssaa2`` (default) draws at twice the size without multisampling and
+  averages 2x2 blocks; ``msaa4`` uses 4 multisample samples, averaged by lipstim's resolve
+  shader (never ``glBlitFramebuffer``); ``none``.  All three average in linear light.
+
+Working buffer and outputs (:class:`Output`): when every output is 8-bit in one transfer
+function the shading pass writes that encoding straight into an RGBA8 buffer (the fast
+path; resolving decodes each sample exactly before averaging); otherwise it writes linear
+light into RGBA16F, or RGBA32F when a float32 output is asked for.  The sidecar records which.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from stimuli.render import shaders
+from stimuli.render.materials import vertex_materials
+from stimuli.render.pyrender_adapter import (
+    compile_program,
+    import_pyrender,
+    make_context,
+    release_context,
+    table_texture,
+)
+from stimuli.render.scene import (
+    Camera,
+    Lighting,
+    frame_camera,
+    load_background,
+    load_lighting,
+    load_view,
+)
+from visemes.errors import LipstimError
+
+ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
+DTYPES = ("uint8", "uint16", "float16", "float32")
+BT709_LUMINANCE = (0.2126, 0.7152, 0.0722)
+MAX_SIDE, MAX_PIXELS = 1920, 1920 * 1080
+
+
+@dataclass(frozen=True)
+class Output:
+    """One image read back per frame.
+
+    Attributes
+    ----------
+    name : key of the image in :meth:`FaceRenderer.render_frame`'s result.
+    transfer : label of its encoding (``"bt709"``, ``"srgb"``, ``"linear"``), recorded.
+    dtype : ``uint8``, ``uint16`` (encoded code values) or ``float16``/``float32`` (linear).
+    table : ``(N,)`` float32 transfer table over ``L = (k / (N - 1))**2``, giving code values
+        in [0, 1]; required for integer outputs, absent for linear ones.
+    inverse : ``(256,)`` float32, 8-bit code -> linear light; required for ``uint8`` outputs.
+    """
+
+    name: str
+    transfer: str
+    dtype: str
+    table: np.ndarray | None = None
+    inverse: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.dtype not in DTYPES:
+            raise LipstimError(f"output '{self.name}': dtype '{self.dtype}' not in {DTYPES}")
+        if self.dtype.startswith("uint") and self.table is None:
+            raise LipstimError(f"output '{self.name}': an integer output needs a transfer table")
+        if self.dtype == "uint8" and self.inverse is None:
+            raise LipstimError(f"output '{self.name}': an 8-bit output needs its inverse table")
+
+    @property
+    def encoded(self) -> bool:
+        return self.table is not None
+
+
+LINEAR_FLOAT = Output("linear", "linear", "float32")
+
+
+@dataclass
+class RenderedFrame:
+    """One frame's images (by output name, ``(H, W, 3)``, row 0 at the top) and its mean
+    relative luminance (BT.709 weights, linear light clipped to [0, 1])."""
+
+    images: dict[str, np.ndarray]
+    mean_luminance: float
+
+
+def check_size(size) -> tuple[int, int]:
+    """``(width, height)`` validated: even, 16..1920 a side, at most 1920x1080 pixels."""
+    width, height = (int(s) for s in size)
+    if (
+        width % 2
+        or height % 2
+        or not (16 <= width <= MAX_SIDE and 16 <= height <= MAX_SIDE)
+        or width * height > MAX_PIXELS
+    ):
+        raise LipstimError(
+            f"size {width}x{height}: width and height must be even, 16..1920, at most "
+            "1920x1080 pixels in all (e.g. 640x480, 1280x720)"
+        )
+    return width, height
+
+
+def _normals(positions: np.ndarray, corners, operator) -> np.ndarray:
+    """``(N, 3)`` float32 unit vertex normals (area-weighted face normals summed at corners)."""
+    v = positions.astype(np.float32, copy=False)
+    a = v[corners[0]]
+    fn = np.cross(v[corners[1]] - a, v[corners[2]] - a)
+    n = operator @ fn
+    length = np.sqrt(np.einsum("ij,ij->i", n, n))
+    n /= np.where(length > 0, length, 1.0)[:, None]
+    return n
+
+
+class FaceRenderer:
+    """Offscreen renderer for a face's parts, reused frame after frame.
+
+    Parameters
+    ----------
+    parts : dict name -> Part
+        The meshes at rest.  Their order is the draw order (the skin first lets the depth
+        test reject hidden fragments early).  :meth:`render_frame` replaces positions.
+    view : a view preset name (``front``, ``three-quarter``, ``profile``, ``mouth``).
+    size : (width, height), even, 16..1920 a side.
+    backend : ``"egl"``, ``"osmesa"`` or None (auto / ``$LIPSTIM_GL``).
+    antialias : ``"ssaa2"`` (default), ``"msaa4"`` or ``"none"``.
+    outputs : the images to produce per frame (default: linear float32).
+    landmarks : the face's landmarks (views that frame landmarks need them).
+    camera : a fixed :class:`Camera`; default: framed from ``parts`` at rest and ``view``.
+    lighting, background : preset names (``stimuli/render/data/lights.toml``,
+        ``backgrounds.toml``), or a :class:`Lighting` / an RGB triple.
+    exposure : linear gain on everything drawn, background included.
+    face_table : the face's TOML data, for its skin/lips colours and material overrides.
+    """
+
+    def __init__(
+        self,
+        parts: Mapping,
+        view: str = "front",
+        size=(640, 480),
+        backend: str | None = None,
+        antialias: str = "ssaa2",
+        outputs: Sequence[Output] = (LINEAR_FLOAT,),
+        landmarks: Mapping | None = None,
+        camera: Camera | None = None,
+        lighting: str | Lighting = "studio",
+        background: str | Sequence[float] = "grey18",
+        exposure: float = 1.0,
+        face_table: Mapping | None = None,
+    ):
+        width, height = check_size(size)
+        if antialias not in ANTIALIASING:
+            raise LipstimError(
+                f"unknown anti-aliasing '{antialias}'; valid: {', '.join(ANTIALIASING)}"
+            )
+        outputs = tuple(outputs)
+        names = [o.name for o in outputs]
+        if not outputs or len(set(names)) != len(names):
+            raise LipstimError(f"outputs must be one or more, with distinct names: {names}")
+        if not np.isfinite(exposure) or exposure <= 0:
+            raise LipstimError(f"exposure {exposure} must be a positive number")
+        self.size = (width, height)
+        self.view = view
+        self.antialias = antialias
+        self.outputs = outputs
+        self.exposure = float(exposure)
+        self._scale, self.msaa_samples = ANTIALIASING[antialias]
+        self.lighting = lighting if isinstance(lighting, Lighting) else load_lighting(lighting)
+        bg = load_background(background) if isinstance(background, str) else background
+        self.background = tuple(float(c) for c in bg)
+        self.background_name = background if isinstance(background, str) else "custom"
+        self.camera = camera or frame_camera(
+            load_view(view), parts, landmarks or {}, width / height
+        )
+        coded = all(o.dtype == "uint8" for o in outputs) and len({o.transfer for o in outputs}) == 1
+        self.working = (
+            f"rgba8 {outputs[0].transfer}-coded"
+            if coded
+            else "rgba32f linear"
+            if any(o.dtype == "float32" for o in outputs)
+            else "rgba16f linear"
+        )
+        self._coded = outputs[0] if coded else None
+        self._parts = dict(parts)
+        self._materials, self.materials_record = vertex_materials(parts, face_table)
+
+        _, self.backend = import_pyrender(backend)
+        from OpenGL import GL
+
+        self._gl = GL
+        self._platform = make_context(self.backend, width, height)
+        try:
+            self._build()
+            self.gl_renderer = GL.glGetString(GL.GL_RENDERER).decode()
+            self.gl_version = GL.glGetString(GL.GL_VERSION).decode()
+        except BaseException:
+            self.close()
+            raise
+
+    # --- set-up ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        gl = self._gl
+        from scipy.sparse import csr_matrix
+
+        names = list(self._parts)
+        counts = [len(self._parts[n].vertices) for n in names]
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        self._ranges = {n: (int(starts[i]), int(starts[i + 1])) for i, n in enumerate(names)}
+        self._topology = {}
+        for n in names:
+            faces = np.asarray(self._parts[n].faces, dtype=np.intp)
+            nv = len(self._parts[n].vertices)
+            op = csr_matrix(
+                (
+                    np.ones(faces.size, np.float32),
+                    (faces.reshape(-1), np.repeat(np.arange(len(faces)), 3)),
+                ),
+                shape=(nv, len(faces)),
+            )
+            self._topology[n] = ((faces[:, 0].copy(), faces[:, 1].copy(), faces[:, 2].copy()), op)
+        indices = np.concatenate(
+            [
+                np.asarray(self._parts[n].faces, dtype=np.uint32).reshape(-1) + starts[i]
+                for i, n in enumerate(names)
+            ]
+        ).astype(np.uint32)
+        self._n_indices = len(indices)
+        static = np.hstack(
+            [
+                np.vstack([np.asarray(self._parts[n].colours, dtype=np.float32) for n in names]),
+                np.vstack([self._materials[n] for n in names]),
+            ]
+        ).astype(np.float32)
+        dynamic = np.vstack(
+            [self._vertex_block(n, np.asarray(self._parts[n].vertices)) for n in names]
+        )
+        self._last = {n: np.array(self._parts[n].vertices, dtype=np.float64) for n in names}
+
+        self._vao = gl.glGenVertexArrays(1)
+        gl.glBindVertexArray(self._vao)
+        self._dynamic, static_vbo, ebo = gl.glGenBuffers(3)
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
+        gl.glBufferData(gl.GL_ARRAY_BUFFER, dynamic.nbytes, dynamic, gl.GL_DYNAMIC_DRAW)
+        for loc, offset in ((0, 0), (1, 12)):
+            gl.glEnableVertexAttribArray(loc)
+            gl.glVertexAttribPointer(loc, 3, gl.GL_FLOAT, False, 24, ctypes.c_void_p(offset))
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, static_vbo)
+        gl.glBufferData(gl.GL_ARRAY_BUFFER, static.nbytes, static, gl.GL_STATIC_DRAW)
+        gl.glEnableVertexAttribArray(2)
+        gl.glVertexAttribPointer(2, 3, gl.GL_FLOAT, False, 20, ctypes.c_void_p(0))
+        gl.glEnableVertexAttribArray(3)
+        gl.glVertexAttribPointer(3, 2, gl.GL_FLOAT, False, 20, ctypes.c_void_p(12))
+        gl.glBindBuffer(gl.GL_ELEMENT_ARRAY_BUFFER, ebo)
+        gl.glBufferData(gl.GL_ELEMENT_ARRAY_BUFFER, indices.nbytes, indices, gl.GL_STATIC_DRAW)
+        gl.glBindVertexArray(0)
+        self._empty_vao = gl.glGenVertexArrays(1)
+
+        self._textures = {}
+        for o in self.outputs:
+            if o.encoded:
+                self._textures[o.name] = table_texture(gl, o.table)
+        if self._coded is not None:
+            self._textures["decode"] = table_texture(gl, self._coded.inverse)
+        self._build_shading()
+        self._build_targets()
+
+    def _build_shading(self) -> None:
+        gl = self._gl
+        lights = self.lighting.lights
+        defines = {"N_LIGHTS": max(1, len(lights))}
+        if self._coded is not None:
+            defines.update(CODED=True, TABLE_N=len(self._coded.table))
+        self._shade = compile_program(
+            gl, shaders.source(shaders.SHADE_VS, {}), shaders.source(shaders.SHADE_FS, defines)
+        )
+        gl.glUseProgram(self._shade)
+        u = lambda name: gl.glGetUniformLocation(self._shade, name)  # noqa: E731
+        w, h = self.size
+        view_proj = self.camera.projection(w / h) @ self.camera.view_matrix()
+        gl.glUniformMatrix4fv(u("u_view_proj"), 1, gl.GL_TRUE, view_proj.astype(np.float32))
+        gl.glUniform3fv(u("u_eye"), 1, np.asarray(self.camera.eye, np.float32))
+        gl.glUniform3fv(u("u_ambient"), 1, np.asarray(self.lighting.ambient, np.float32))
+        dirs = np.zeros((defines["N_LIGHTS"], 3), np.float32)
+        rads = np.zeros((defines["N_LIGHTS"], 3), np.float32)
+        for i, li in enumerate(lights):
+            dirs[i], rads[i] = li.direction, li.radiance
+        gl.glUniform3fv(u("u_light_dir"), len(dirs), dirs)
+        gl.glUniform3fv(u("u_light_rad"), len(rads), rads)
+        gl.glUniform1f(u("u_exposure"), self.exposure)
+        if self._coded is not None:
+            gl.glUniform1i(u("u_table"), 0)
+        gl.glUseProgram(0)
+
+    def _renderbuffer(self, fmt, samples: int, w: int, h: int) -> int:
+        gl = self._gl
+        rb = gl.glGenRenderbuffers(1)
+        gl.glBindRenderbuffer(gl.GL_RENDERBUFFER, rb)
+        if samples:
+            gl.glRenderbufferStorageMultisample(gl.GL_RENDERBUFFER, samples, fmt, w, h)
+        else:
+            gl.glRenderbufferStorage(gl.GL_RENDERBUFFER, fmt, w, h)
+        return rb
+
+    def _texture2d(self, fmt, w: int, h: int) -> int:
+        gl = self._gl
+        tex = gl.glGenTextures(1)
+        gl.glBindTexture(gl.GL_TEXTURE_2D, tex)
+        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MIN_FILTER, gl.GL_NEAREST)
+        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MAG_FILTER, gl.GL_NEAREST)
+        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MAX_LEVEL, 0)
+        gl.glTexImage2D(gl.GL_TEXTURE_2D, 0, fmt, w, h, 0, gl.GL_RGBA, gl.GL_FLOAT, None)
+        return tex
+
+    def _framebuffer(self, colours: list[tuple[int, int, int]], depth: int | None = None) -> int:
+        """A framebuffer with ``(attachment kind, target, name)`` colour attachments."""
+        gl = self._gl
+        fbo = gl.glGenFramebuffers(1)
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
+        for i, (kind, target, name) in enumerate(colours):
+            point = gl.GL_COLOR_ATTACHMENT0 + i
+            if kind == "rb":
+                gl.glFramebufferRenderbuffer(gl.GL_FRAMEBUFFER, point, gl.GL_RENDERBUFFER, name)
+            else:
+                gl.glFramebufferTexture2D(gl.GL_FRAMEBUFFER, point, target, name, 0)
+        if depth is not None:
+            gl.glFramebufferRenderbuffer(
+                gl.GL_FRAMEBUFFER, gl.GL_DEPTH_ATTACHMENT, gl.GL_RENDERBUFFER, depth
+            )
+        gl.glDrawBuffers(len(colours), [gl.GL_COLOR_ATTACHMENT0 + i for i in range(len(colours))])
+        status = gl.glCheckFramebufferStatus(gl.GL_FRAMEBUFFER)
+        if status != gl.GL_FRAMEBUFFER_COMPLETE:
+            raise LipstimError(
+                f"OpenGL framebuffer incomplete (status 0x{int(status):x}) on {self.backend}; "
+                "run lipstim doctor"
+            )
+        return fbo
+
+    def _build_targets(self) -> None:
+        gl = self._gl
+        w, h = self.size
+        k, samples = self._scale, self.msaa_samples
+        fmt = {"rgba8": gl.GL_RGBA8, "rgba16f": gl.GL_RGBA16F, "rgba32f": gl.GL_RGBA32F}[
+            self.working.split()[0]
+        ]
+        tex = gl.glGenTextures(1)
+        if samples:
+            target = gl.GL_TEXTURE_2D_MULTISAMPLE
+            gl.glBindTexture(target, tex)
+            gl.glTexImage2DMultisample(target, samples, fmt, w * k, h * k, gl.GL_TRUE)
+        else:
+            target = gl.GL_TEXTURE_2D
+            tex = self._texture2d(fmt, w * k, h * k)
+        self._source = (target, tex)
+        depth = self._renderbuffer(gl.GL_DEPTH_COMPONENT24, samples, w * k, h * k)
+        self._work_fbo = self._framebuffer([("tex", target, tex)], depth)
+        out_fmt = {
+            "uint8": gl.GL_RGBA8,
+            "uint16": gl.GL_RGBA16,
+            "float16": gl.GL_RGBA16F,
+            "float32": gl.GL_RGBA32F,
+        }
+        self._passes = []
+        for i, o in enumerate(self.outputs):
+            attachments = [("rb", None, self._renderbuffer(out_fmt[o.dtype], 0, w, h))]
+            if i == 0:
+                attachments.append(("rb", None, self._renderbuffer(gl.GL_R32F, 0, w, h)))
+            fbo = self._framebuffer(attachments)
+            defines = {"SAMPLES": max(samples, 1), "SCALE": k}
+            if self._coded is not None:
+                defines["CODED_SOURCE"] = True
+            if o.encoded:
+                defines.update(ENCODE=True, TABLE_N=len(o.table))
+            if i == 0:
+                defines["LUMINANCE"] = True
+            prog = compile_program(
+                gl,
+                shaders.source(shaders.FULLSCREEN_VS, {}),
+                shaders.source(shaders.RESOLVE_FS, defines),
+            )
+            gl.glUseProgram(prog)
+            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_source"), 0)
+            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_table"), 1)
+            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_decode"), 2)
+            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_height"), h)
+            gl.glUniform3fv(
+                gl.glGetUniformLocation(prog, "u_luminance_weights"),
+                1,
+                np.asarray(BT709_LUMINANCE, np.float32),
+            )
+            self._passes.append((o, fbo, prog))
+        gl.glUseProgram(0)
+        gl.glPixelStorei(gl.GL_PACK_ALIGNMENT, 1)
+        gl.glEnable(gl.GL_CULL_FACE)
+        gl.glCullFace(gl.GL_BACK)
+        if self._coded is not None:
+            clear = self._coded_clear()
+        else:
+            clear = np.asarray(self.background, np.float64) * self.exposure
+        self._clear = [float(c) for c in clear] + [1.0]
+
+    def _coded_clear(self) -> np.ndarray:
+        """The background as 8-bit codes of the working encoding (cleared exactly)."""
+        table = np.asarray(self._coded.table, np.float64)
+        lin = np.clip(np.asarray(self.background, np.float64) * self.exposure, 0.0, 1.0)
+        x = np.sqrt(lin) * (len(table) - 1)
+        return np.round(np.interp(x, np.arange(len(table)), table) * 255.0) / 255.0
+
+    # --- per frame ------------------------------------------------------------------------
+    def _vertex_block(self, name: str, positions: np.ndarray) -> np.ndarray:
+        corners, op = self._topology[name]
+        pos32 = positions.astype(np.float32)
+        return np.ascontiguousarray(np.hstack([pos32, _normals(pos32, corners, op)]))
+
+    def upload(self, positions: Mapping[str, np.ndarray]) -> None:
+        """Send new vertex positions (and their normals) for some or all parts; parts whose
+        positions did not change since their last upload are skipped."""
+        self._platform.make_current()
+        for name, pos in positions.items():
+            self._upload(name, pos)
+
+    def _upload(self, name: str, positions: np.ndarray) -> None:
+        part = self._parts.get(name)
+        if part is None:
+            raise LipstimError(
+                f"no part '{name}' in this renderer; parts: {', '.join(self._parts)}"
+            )
+        positions = np.asarray(positions, dtype=np.float64)
+        if positions.shape != np.shape(part.vertices):
+            raise ValueError(f"{name}: positions {positions.shape} != {np.shape(part.vertices)}")
+        if np.array_equal(positions, self._last[name]):
+            return  # unchanged since the last upload: nothing to send
+        block = self._vertex_block(name, positions)
+        gl = self._gl
+        start = self._ranges[name][0]
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
+        gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
+        self._last[name] = positions.copy()
+
+    def render_frame(self, positions: Mapping[str, np.ndarray] | None = None) -> RenderedFrame:
+        """Draw one frame and read back every output.
+
+        Parameters
+        ----------
+        positions : dict part name -> (N, 3) float mm, optional
+            New vertex positions for some or all parts (others keep their last positions).
+        """
+        gl = self._gl
+        self.upload(positions or {})
+        w, h = self.size
+        k = self._scale
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._work_fbo)
+        gl.glViewport(0, 0, w * k, h * k)
+        gl.glClearColor(*self._clear)
+        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
+        gl.glEnable(gl.GL_DEPTH_TEST)
+        gl.glUseProgram(self._shade)
+        if self._coded is not None:
+            gl.glActiveTexture(gl.GL_TEXTURE0)
+            gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures[self._coded.name])
+        gl.glBindVertexArray(self._vao)
+        gl.glDrawElements(gl.GL_TRIANGLES, self._n_indices, gl.GL_UNSIGNED_INT, None)
+        gl.glDisable(gl.GL_DEPTH_TEST)
+        gl.glBindVertexArray(self._empty_vao)
+        gl.glViewport(0, 0, w, h)
+        images, luminance = {}, 0.0
+        read_type = {
+            "uint8": (gl.GL_UNSIGNED_BYTE, np.uint8),
+            "uint16": (gl.GL_UNSIGNED_SHORT, np.uint16),
+            "float16": (gl.GL_HALF_FLOAT, np.float16),
+            "float32": (gl.GL_FLOAT, np.float32),
+        }
+        for i, (o, fbo, prog) in enumerate(self._passes):
+            gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
+            gl.glUseProgram(prog)
+            gl.glActiveTexture(gl.GL_TEXTURE0)
+            gl.glBindTexture(*self._source)
+            if o.encoded:
+                gl.glActiveTexture(gl.GL_TEXTURE1)
+                gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures[o.name])
+            if self._coded is not None:
+                gl.glActiveTexture(gl.GL_TEXTURE2)
+                gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures["decode"])
+            gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
+            gl_type, np_type = read_type[o.dtype]
+            image = np.empty((h, w, 3), np_type)
+            gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0)
+            gl.glReadPixels(0, 0, w, h, gl.GL_RGB, gl_type, image.ctypes.data)
+            images[o.name] = image
+            if i == 0:
+                lum = np.empty((h, w), np.float32)
+                gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT1)
+                gl.glReadPixels(0, 0, w, h, gl.GL_RED, gl.GL_FLOAT, lum.ctypes.data)
+                luminance = float(np.mean(lum, dtype=np.float64))
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, 0)
+        return RenderedFrame(images, luminance)
+
+    def render(self, positions: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+        """Draw one frame; returns the first output's ``(H, W, 3)`` image."""
+        return self.render_frame(positions).images[self.outputs[0].name]
+
+    def describe(self) -> dict:
+        """What the sidecar records about this renderer."""
+        return {
+            "backend": self.backend,
+            "gl_renderer": self.gl_renderer,
+            "gl_version": self.gl_version,
+            "draw_path": "lipstim Blinn-Phong (stimuli/render/shaders.py), linear light",
+            "antialias": self.antialias,
+            "msaa_samples": self.msaa_samples,
+            "supersampling": self._scale,
+            "working_buffer": self.working,
+            "view": self.view,
+            "camera": self.camera.as_dict(),
+            "lighting": self.lighting.as_dict(),
+            "background": {"preset": self.background_name, "linear_rgb": list(self.background)},
+            "exposure": self.exposure,
+            "materials": self.materials_record,
+            "width": self.size[0],
+            "height": self.size[1],
+            "outputs": {o.name: {"transfer": o.transfer, "dtype": o.dtype} for o in self.outputs},
+        }
+
+    def close(self) -> None:
+        """Release the OpenGL context."""
+        platform = getattr(self, "_platform", None)
+        self._platform = None
+        release_context(self.backend, platform)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,162 @@
+"""GLSL sources of lipstim's draw path (text only; compiled in :mod:`pyrender_adapter`).
+
+Two passes per frame:
+
+1. **Shading** (``SHADE_VS``/``SHADE_FS``): Blinn-Phong in linear light, per fragment::
+
+       L = exposure * ( albedo * (ambient + sum_i E_i * max(0, n.l_i))
+                        + sum_i E_i * ks * (s + 8) / 8 * max(0, n.h_i)^s * max(0, n.l_i) )
+
+   with per-vertex albedo (the face's linear colours), specular reflectance ``ks`` and
+   shininess ``s`` (:mod:`stimuli.render.materials`), lights from :mod:`stimuli.render.scene`.
+   The result goes to the working buffer either as linear light (float16/float32) or, when
+   every output is 8-bit in one transfer function, already encoded by that output's table
+   (``CODED``), so the 8-bit buffer spends its precision perceptually.
+
+2. **Resolve and encode** (``RESOLVE_FS``), once per output: each pixel averages its samples
+   (MSAA samples, or the k x k block of a supersampled buffer) *in linear light* (coded
+   samples are decoded first, through the exact 256-entry inverse table), flips the image so
+   row 0 is the top, and writes the output's encoding: a transfer table (built by
+   colour-science, see :mod:`stimuli.encode.colour`) sampled at L = (k / (N - 1))^2 and
+   interpolated linearly, or linear light unchanged.  The first output's pass also writes
+   the pixel's relative luminance (clipped to [0, 1]) to a second attachment.
+
+The transfer functions are never written as formulas here: tables carry them.
+"""
+
+from __future__ import annotations
+
+SHADE_VS = """
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_albedo;
+layout(location = 3) in vec2 a_material;
+uniform mat4 u_view_proj;
+out vec3 v_position;
+out vec3 v_normal;
+out vec3 v_albedo;
+out vec2 v_material;
+void main() {
+    v_position = a_position;
+    v_normal = a_normal;
+    v_albedo = a_albedo;
+    v_material = a_material;
+    gl_Position = u_view_proj * vec4(a_position, 1.0);
+}
+"""
+
+ENCODE_FN = """
+uniform sampler1D u_table;
+float encode1(float L) {
+    float x = sqrt(clamp(L, 0.0, 1.0)) * float(TABLE_N - 1);
+    int i = min(int(x), TABLE_N - 2);
+    float t = x - float(i);
+    return mix(texelFetch(u_table, i, 0).r, texelFetch(u_table, i + 1, 0).r, t);
+}
+vec3 encode(vec3 c) { return vec3(encode1(c.r), encode1(c.g), encode1(c.b)); }
+"""
+
+SHADE_FS = """
+in vec3 v_position;
+in vec3 v_normal;
+in vec3 v_albedo;
+in vec2 v_material;
+uniform vec3 u_eye;
+uniform vec3 u_ambient;
+uniform vec3 u_light_dir[N_LIGHTS];
+uniform vec3 u_light_rad[N_LIGHTS];
+uniform float u_exposure;
+out vec4 o_colour;
+#ifdef CODED
+ENCODE_FN
+#endif
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 v = normalize(u_eye - v_position);
+    float ks = v_material.x;
+    float s = v_material.y;
+    float norm = (s + 8.0) / 8.0;
+    vec3 c = u_ambient * v_albedo;
+    for (int i = 0; i < N_LIGHTS; ++i) {
+        float ndl = max(dot(n, u_light_dir[i]), 0.0);
+        vec3 h = normalize(u_light_dir[i] + v);
+        float spec = ndl > 0.0 ? ks * norm * pow(max(dot(n, h), 0.0), s) : 0.0;
+        c += u_light_rad[i] * (v_albedo * ndl + spec * ndl);
+    }
+    c *= u_exposure;
+#ifdef CODED
+    o_colour = vec4(encode(c), 1.0);
+#else
+    o_colour = vec4(c, 1.0);
+#endif
+}
+"""
+
+FULLSCREEN_VS = """
+void main() {
+    vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}
+"""
+
+RESOLVE_FS = """
+#if SAMPLES > 1
+uniform sampler2DMS u_source;
+#else
+uniform sampler2D u_source;
+#endif
+uniform int u_height;
+uniform vec3 u_luminance_weights;
+#ifdef CODED_SOURCE
+uniform sampler1D u_decode;
+#endif
+#ifdef ENCODE
+ENCODE_FN
+#endif
+layout(location = 0) out vec4 o_colour;
+#ifdef LUMINANCE
+layout(location = 1) out float o_luminance;
+#endif
+vec3 fetch(ivec2 p, int s) {
+#if SAMPLES > 1
+    vec3 c = texelFetch(u_source, p, s).rgb;
+#else
+    vec3 c = texelFetch(u_source, p, 0).rgb;
+#endif
+#ifdef CODED_SOURCE
+    ivec3 k = ivec3(c * 255.0 + 0.5);
+    c = vec3(texelFetch(u_decode, k.r, 0).r, texelFetch(u_decode, k.g, 0).r,
+             texelFetch(u_decode, k.b, 0).r);
+#endif
+    return c;
+}
+void main() {
+    ivec2 q = ivec2(int(gl_FragCoord.x), u_height - 1 - int(gl_FragCoord.y));
+    vec3 c = vec3(0.0);
+#if SAMPLES > 1
+    for (int s = 0; s < SAMPLES; ++s) c += fetch(q, s);
+    c /= float(SAMPLES);
+#else
+    for (int dy = 0; dy < SCALE; ++dy)
+        for (int dx = 0; dx < SCALE; ++dx) c += fetch(q * SCALE + ivec2(dx, dy), 0);
+    c /= float(SCALE * SCALE);
+#endif
+#ifdef LUMINANCE
+    o_luminance = dot(clamp(c, 0.0, 1.0), u_luminance_weights);
+#endif
+#ifdef ENCODE
+    o_colour = vec4(encode(c), 1.0);
+#else
+    o_colour = vec4(c, 1.0);
+#endif
+}
+"""
+
+
+def source(body: str, defines: dict[str, object]) -> str:
+    """A complete shader: ``#version 330 core``, the ``#define``s, then ``body`` with the
+    shared encode function pasted in."""
+    lines = ["#version 330 core"]
+    for key, value in defines.items():
+        lines.append(f"#define {key}" if value is True else f"#define {key} {value}")
+    return "\n".join(lines) + "\n" + body.replace("ENCODE_FN", ENCODE_FN)
