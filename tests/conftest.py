@@ -83,3 +83,47 @@ def face():
     from stimuli.face.face import load_face
 
     return load_face()
+
+
+def decode_audio(path, stream=0):
+    """The first audio stream, decoded: ``(float64 mono samples, rate, codec name)``.
+
+    Samples are scaled to int16 units whatever the decoder's sample format."""
+    import av
+    import numpy as np
+
+    chunks = []
+    with av.open(str(path)) as c:
+        s = c.streams.audio[stream]
+        rate, name = s.codec_context.sample_rate, s.codec_context.name
+        for frame in c.decode(audio=stream):
+            a = frame.to_ndarray()
+            a = a[0] if a.ndim == 2 else a
+            if a.dtype.kind == "f":
+                a = a * 32768.0
+            elif a.dtype == np.int32:
+                a = a / 65536.0
+            chunks.append(np.asarray(a, dtype=np.float64).reshape(-1))
+    return np.concatenate(chunks), rate, name
+
+
+def streams(path) -> dict:
+    """Per-stream facts from the container: kind -> codec, duration (s), time base."""
+    import av
+
+    out = {}
+    with av.open(str(path)) as c:
+        for s in c.streams:
+            d = float(s.duration * s.time_base) if s.duration else None
+            out[s.type] = {"codec": s.codec_context.name, "duration_s": d, "time_base": s.time_base}
+        out["container_duration_s"] = c.duration / 1e6 if c.duration else None
+    return out
+
+
+def locate(signal, template) -> int:
+    """The lag (in samples) at which ``template`` best matches ``signal`` (cross-correlation)."""
+    import numpy as np
+    from scipy.signal import correlate
+
+    c = correlate(np.asarray(signal, float), np.asarray(template, float), mode="valid", method="fft")
+    return int(np.argmax(c))

@@ -49,7 +49,9 @@ from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
 DTYPES = ("uint8", "uint16", "float16", "float32")
-BT709_LUMINANCE = (0.2126, 0.7152, 0.0722)
+# Relative luminance of linear BT.709 RGB (D65): the Y row of the RGB->XYZ matrix, as
+# colour-science derives it from the primaries (a test checks they agree).
+BT709_LUMINANCE = (0.21263901, 0.71516868, 0.07219232)
 MAX_SIDE, MAX_PIXELS = 1920, 1920 * 1080
 
 
