@@ -125,5 +125,7 @@ def locate(signal, template) -> int:
     import numpy as np
     from scipy.signal import correlate
 
-    c = correlate(np.asarray(signal, float), np.asarray(template, float), mode="valid", method="fft")
+    c = correlate(
+        np.asarray(signal, float), np.asarray(template, float), mode="valid", method="fft"
+    )
     return int(np.argmax(c))

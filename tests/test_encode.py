@@ -191,7 +191,9 @@ def test_frames_round_trip_with_their_metadata(tmp_path, fmt):
         assert attrs["lipstim:frame"] == 4
         assert Fraction(*attrs["lipstim:time"]) == 4 / Fraction(30000, 1001)
         assert attrs["lipstim:stimulus"] == "aba"
-        assert np.allclose(attrs["chromaticities"], (0.64, 0.33, 0.3, 0.6, 0.15, 0.06, 0.3127, 0.329))
+        assert np.allclose(
+            attrs["chromaticities"], (0.64, 0.33, 0.3, 0.6, 0.15, 0.06, 0.3127, 0.329)
+        )
     elif f.suffix == ".png":  # text chunks
         assert attrs["lipstim:frame"] == "4" and attrs["lipstim:fps"] == "30000/1001"
     else:  # TIFF: JSON in ImageDescription

@@ -77,6 +77,13 @@ def _render_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--exposure", type=float, default=1.0, help="linear gain on the whole image (default 1)"
     )
+    g.add_argument(
+        "--luminance",
+        type=float,
+        default=None,
+        metavar="Y",
+        help="equalise: set the exposure so the mean relative luminance is Y (0..1, e.g. 0.15)",
+    )
     g.add_argument("--webm", action="store_true", help="also write NAME.webm (VP9, Opus audio)")
     g.add_argument(
         "--frames",
@@ -238,6 +245,7 @@ def _settings(args):
         lighting=args.lighting,
         background=args.background,
         exposure=args.exposure,
+        luminance_target=args.luminance,
         frames=args.frames,
         webm=args.webm,
         lead_in_ms=args.lead_in_ms,

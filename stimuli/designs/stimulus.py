@@ -28,6 +28,7 @@ import numpy as np
 from coarticulation.blending import make_tracks
 from coarticulation.timebase import fps_string, parse_fps
 from coarticulation.tracks import Tracks
+from stimuli.designs.luminance import Equalisation, solve_exposure
 from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, write_sidecar
 from stimuli.encode import colour
 from stimuli.encode.audio import Audio, place_audio, read_wav
@@ -36,7 +37,8 @@ from stimuli.encode.ffmpeg import VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import Face, load_face
-from stimuli.render.renderer import FaceRenderer, RenderedFrame
+from stimuli.render.renderer import ANTIALIASING, FaceRenderer, RenderedFrame, check_size
+from stimuli.render.scene import load_background, load_lighting, load_view
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 from visemes.inventory import load_inventory
@@ -54,7 +56,9 @@ class Settings:
 
     ``frames`` is a frame format (``png8``, ``png16``, ``tiff16``, ``exr-half``,
     ``exr-float``) or None; ``audio`` a WAV path or :class:`~stimuli.encode.audio.Audio`;
-    ``audio_offset_ms`` > 0 delays the audio, < 0 advances it.
+    ``audio_offset_ms`` > 0 delays the audio, < 0 advances it.  ``luminance_target`` (0..1)
+    replaces ``exposure`` by the exposure that gives that mean luminance
+    (:mod:`stimuli.designs.luminance`).
     """
 
     fps: str = "30"
@@ -78,6 +82,7 @@ class Settings:
     audio_codec: str = "aac"
     lead_in_ms: float = 0.0
     lead_out_ms: float = 0.0
+    luminance_target: float | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -167,6 +172,18 @@ def plan_timeline(text: str, s: Settings) -> Timeline:
     return Timeline(fps, tracks, n_in, n_out, events)
 
 
+def check_settings(s: Settings) -> None:
+    """Reject bad render settings before any work is done (one-line LipstimErrors)."""
+    check_size(s.size)
+    if s.antialias not in ANTIALIASING:
+        raise LipstimError(
+            f"unknown anti-aliasing '{s.antialias}'; valid: {', '.join(ANTIALIASING)}"
+        )
+    load_view(s.view)
+    load_lighting(s.lighting)
+    load_background(s.background)
+
+
 def face_table(s: Settings) -> dict:
     """The face's TOML data (its colours and materials, for the renderer)."""
     return dict(load_table("stimuli.face", s.face).data)
@@ -200,6 +217,19 @@ def render_frames(
         if measure is not None:
             measure.append(round(face.lip_aperture(posed["skin"]), 4))
         yield renderer.render_frame(posed)
+
+
+def equalise(timeline: Timeline, face: Face, s: Settings, outputs) -> Equalisation:
+    """The exposure that brings ``timeline``'s mean luminance to ``s.luminance_target``
+    (rendering its frames, with the same ``outputs`` and so the same working buffer as the
+    final render, without writing anything)."""
+
+    def measure(exposure: float) -> float:
+        with make_renderer(face, s, outputs, exposure=exposure) as renderer:
+            values = [f.mean_luminance for f in render_frames(timeline, face, renderer)]
+        return float(np.mean(values))
+
+    return solve_exposure(measure, float(s.luminance_target), start=s.exposure)
 
 
 def _frame_writer(directory: Path, stem: str, fmt, fps: Fraction, digests: dict) -> Background:
@@ -250,6 +280,11 @@ def render_stimulus(
     if out_path.suffix.lower() != ".mp4":
         raise LipstimError(f"output '{out_path}' must end in .mp4")
     fmt = frame_format(s.frames) if s.frames else None
+    check_settings(s)
+    if s.luminance_target is not None and not 0.0 < s.luminance_target < 1.0:
+        raise LipstimError(
+            f"luminance target {s.luminance_target} must be between 0 and 1 (e.g. 0.15)"
+        )
     timeline = plan_timeline(text, s)
     fps = timeline.fps
     audio = _audio(s)
@@ -262,6 +297,10 @@ def render_stimulus(
         placed, audio_record = place_audio(
             audio, timeline.frame_count, fps, s.audio_offset_ms, timeline.lead_in_frames
         )
+    equalised = None
+    if s.luminance_target is not None:
+        equalised = equalise(timeline, face, s, outputs)
+    exposure = equalised.exposure if equalised else s.exposure
     out_path.parent.mkdir(parents=True, exist_ok=True)
     stem = out_path.with_suffix("")
     webm_path = stem.with_name(stem.name + ".webm") if s.webm else None
@@ -269,7 +308,7 @@ def render_stimulus(
     frame_digests: dict[str, str] = {}
 
     luminance, lip_aperture = [], []
-    with make_renderer(face, s, outputs) as renderer:
+    with make_renderer(face, s, outputs, exposure=exposure) as renderer:
         frame_files = None
         if fmt is not None:
             frames_dir.mkdir(exist_ok=True)
@@ -356,6 +395,8 @@ def render_stimulus(
         "files": files,
         "sha256": digests,
     }
+    if equalised is not None:
+        sidecar["measures"]["luminance_equalisation"] = equalised.as_dict()
     if audio_record is not None:
         sidecar["audio_offset_ms"] = audio_record["audio_offset_ms"]
         sidecar["audio"] = {

@@ -145,9 +145,10 @@ def _vec3(table: DataTable, value, where: str) -> tuple[float, float, float]:
 def _preset(kind: str, name: str, presets: str | Path) -> tuple[DataTable, Mapping]:
     table = load_table("stimuli.render", presets)
     section = table.section(kind)
+    label = {"views": "view", "lights": "lighting preset", "backgrounds": "background"}[kind]
     if name not in section:
         raise LipstimError(
-            f"unknown {kind[:-1]} '{name}' in {table.origin}; valid: {', '.join(section)}"
+            f"unknown {label} '{name}' in {table.origin}; valid: {', '.join(section)}"
         )
     return table, section[name]
 
