@@ -1,17 +1,34 @@
-"""Render pipeline benchmark: ms per frame for pose (muscle model), render + readback, colour
-encode, and H.264 encode, plus end-to-end frames per second, with the machine named.
+"""Render pipeline benchmark: lipstim's renderer beside a floor and a naive pyrender loop, on
+the same mesh, the same camera and the same machine, in one run.
 
-    .venv/bin/python benchmarks/bench_render.py [--frames 60] [--size 640x480] [--gl egl|osmesa]
-        [--antialias ssaa2|msaa4|none]
+    .venv/bin/python benchmarks/bench_render.py [--frames 60] [--rounds 3]
+        [--sizes 640x480,1280x720] [--gl egl|osmesa]
 
-Prints one table; nothing is asserted (speed is measured here, not in tests).
+Rows (per size):
+
+* ``lipstim msaa4`` / ``lipstim ssaa2``: the product path for video (Blinn-Phong, linear-light
+  resolve, BT.709 encode and luminance on the GPU, RGB8 readback);
+* ``floor msaa4``: the least a renderer of this mesh can do per frame (a Lambert program, one
+  buffer update, blit resolve, RGB8 readback; :class:`stimuli.render.baselines.FloorRenderer`);
+* ``naive msaa4``: pyrender used directly (a new Mesh every frame, PBR shader, colour and depth
+  readback; :class:`stimuli.render.baselines.NaiveRenderer`).
+
+Columns, median ms per frame over each round, best round of ``--rounds`` (rounds interleave
+the rows, so background load hits them alike): ``pose`` (muscle model and jaw), ``normals``
+(vertex normals and buffer upload; the naive loop's mesh rebuild is in its render column),
+``render`` (draw, resolve, encode pass, readback), ``encode`` (ffmpeg libx264 alone), then
+``e2e`` -- the whole loop as ``lipstim say`` runs it, frames piped to ffmpeg by the writer
+thread, ending when the file is complete -- in ms per frame and frames per second, and the CPU
+time per frame of this process plus ffmpeg.  Nothing is asserted: speed is measured here.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
+import resource
 import statistics
 import tempfile
 import time
@@ -28,7 +45,17 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+        f"load {load:.2f} at start"
+    )
+
+
+def cpu_seconds() -> float:
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main() -> None:
@@ -36,61 +63,145 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--size", default="640x480")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--sizes", default="640x480,1280x720")
     ap.add_argument("--gl", default=None)
-    ap.add_argument("--antialias", default="ssaa2")
+    ap.add_argument("--rows", default="lipstim-msaa4,lipstim-ssaa2,floor-msaa4,naive-msaa4")
     args = ap.parse_args()
-    width, height = (int(v) for v in args.size.split("x"))
 
-    from stimuli.encode.colour import encode_frame, transfer_lut
+    import numpy as np
+
+    from stimuli.encode.colour import output
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.face import load_face
-    from stimuli.render.pyrender_adapter import FaceRenderer
+    from stimuli.render.baselines import FloorRenderer, NaiveRenderer
+    from stimuli.render.renderer import FaceRenderer, _normals
+    from stimuli.render.scene import frame_camera, load_lighting, load_view
+    from visemes.datafiles import load_table
 
     face = load_face()
-    lut = transfer_lut("gamma-2.2", "bt709")
-    poses = [
-        {"jaw_deg": 14.0 * (0.5 - 0.5 * __import__("math").cos(i / 9)), "orbicularis_oris": 0.3}
+    table = dict(load_table("stimuli.face", "default").data)
+    values = [
+        {"jaw_deg": 14.0 * (0.5 - 0.5 * math.cos(i / 9)), "orbicularis_oris": 0.3 * (i % 7) / 6}
         for i in range(args.frames)
     ]
-    renderer = FaceRenderer(
-        face.parts, size=(width, height), backend=args.gl, antialias=args.antialias
-    )
-    t_pose, t_render, t_colour = [], [], []
-    frames = []
-    t_all = time.perf_counter()
-    for values in poses:
-        t0 = time.perf_counter()
-        posed = face.pose(values)
-        t1 = time.perf_counter()
-        img = renderer.render(posed)
-        t2 = time.perf_counter()
-        frames.append(encode_frame(img, lut))
-        t3 = time.perf_counter()
-        t_pose.append(t1 - t0)
-        t_render.append(t2 - t1)
-        t_colour.append(t3 - t2)
-    loop = time.perf_counter() - t_all
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        with VideoWriter(Path(tmp) / "b.mp4", (width, height), Fraction(30)) as video:
-            for f in frames:
-                video.write(f)
-        t_encode = (time.perf_counter() - t0) / len(frames)
-    renderer.close()
-    ms = lambda xs: 1000 * statistics.median(xs)  # noqa: E731
+    names = list(face.parts)
     n_verts = sum(len(p.vertices) for p in face.parts.values())
-    print(f"machine     {machine()}")
-    print(f"renderer    {renderer.backend}: {renderer.gl_renderer}; antialias {args.antialias}")
-    print(f"mesh        {n_verts} vertices; {width}x{height}; {args.frames} frames")
-    print(f"pose        {ms(t_pose):7.2f} ms/frame  (muscle model + jaw, all parts)")
-    print(f"render      {ms(t_render):7.2f} ms/frame  (buffer update, draw, readback, downsample)")
-    print(f"colour      {ms(t_colour):7.2f} ms/frame  (transfer LUT)")
-    print(f"encode      {1000 * t_encode:7.2f} ms/frame  (ffmpeg libx264 medium, measured alone)")
-    print(
-        f"loop        {1000 * loop / args.frames:7.2f} ms/frame = {args.frames / loop:5.1f} fps "
-        "(pose+render+colour, encode overlaps on the other core in lipstim say)"
+    n_tris = sum(len(p.faces) for p in face.parts.values())
+    all_faces = np.vstack(
+        [
+            face.parts[n].faces + sum(len(face.parts[m].vertices) for m in names[:i])
+            for i, n in enumerate(names)
+        ]  # fmt: skip
     )
+    from scipy.sparse import csr_matrix
+
+    corners = tuple(all_faces[:, k].copy() for k in range(3))
+    op = csr_matrix(
+        (np.ones(all_faces.size, np.float32),
+         (all_faces.reshape(-1), np.repeat(np.arange(len(all_faces)), 3))),
+        shape=(n_verts, len(all_faces)),
+    )  # fmt: skip
+    rows = args.rows.split(",")
+    ms = lambda xs: 1000 * statistics.median(xs)  # noqa: E731
+
+    print(f"machine   {machine()}")
+    print(f"mesh      {n_verts} vertices, {n_tris} triangles in {len(names)} parts; "
+          f"{args.frames} frames, best of {args.rounds} rounds")  # fmt: skip
+    for size_text in args.sizes.split(","):
+        width, height = (int(v) for v in size_text.split("x"))
+        size = (width, height)
+        video = [output("video", "bt709", "uint8")]
+        made = {}
+        for row in rows:
+            kind, aa = row.split("-")
+            if kind == "lipstim":
+                made[row] = FaceRenderer(face.parts, size=size, backend=args.gl, antialias=aa,
+                                         outputs=video, landmarks=face.landmarks,
+                                         face_table=table)  # fmt: skip
+        camera = frame_camera(load_view("front"), face.parts, face.landmarks, width / height)
+        if "floor-msaa4" in rows:
+            made["floor-msaa4"] = FloorRenderer(all_faces, n_verts, camera, size, args.gl)
+        if "naive-msaa4" in rows:  # last: pyrender's teardown ends the EGL display
+            made["naive-msaa4"] = NaiveRenderer(face.parts, camera, load_lighting(), size, args.gl)
+        backend = next(iter(made.values())).backend
+        gl_name = next(r for r in made.values() if hasattr(r, "gl_renderer")).gl_renderer
+        print(f"\n{width}x{height}   {backend}: {gl_name}")
+        results = {row: [] for row in rows}
+        for _ in range(args.rounds):
+            for row in rows:
+                r = made[row]
+                t_pose, t_norm, t_render, frames = [], [], [], []
+                for v in values:
+                    t0 = time.perf_counter()
+                    posed = face.pose(v)
+                    t1 = time.perf_counter()
+                    if row.startswith("lipstim"):
+                        r.upload(posed)
+                        t2 = time.perf_counter()
+                        img = r.render_frame().images["video"]
+                    elif row.startswith("floor"):
+                        p = np.vstack([posed[n] for n in names]).astype(np.float32)
+                        block = np.ascontiguousarray(np.hstack([p, _normals(p, corners, op)]))
+                        t2 = time.perf_counter()
+                        img = r.render(block)
+                    else:
+                        t2 = time.perf_counter()
+                        img = r.render(posed)
+                    t3 = time.perf_counter()
+                    t_pose.append(t1 - t0)
+                    t_norm.append(t2 - t1)
+                    t_render.append(t3 - t2)
+                    frames.append(np.ascontiguousarray(img))
+                with tempfile.TemporaryDirectory() as tmp:
+                    t0 = time.perf_counter()
+                    with VideoWriter(Path(tmp) / "b.mp4", size, Fraction(30)) as w:
+                        for f in frames:
+                            w.write(f)
+                    t_encode = (time.perf_counter() - t0) / len(frames)
+                    # End to end, as lipstim say runs it.
+                    c0, t0 = cpu_seconds(), time.perf_counter()
+                    with VideoWriter(Path(tmp) / "e.mp4", size, Fraction(30)) as w:
+                        if row.startswith("lipstim"):  # pipelined, as render_stimulus does
+                            for f in r.render_sequence(face.pose(v) for v in values):
+                                w.write(f.images["video"])
+                        for v in values if not row.startswith("lipstim") else ():
+                            posed = face.pose(v)
+                            if row.startswith("floor"):
+                                p = np.vstack([posed[n] for n in names]).astype(np.float32)
+                                block = np.ascontiguousarray(
+                                    np.hstack([p, _normals(p, corners, op)])
+                                )
+                                img = r.render(block)  # bottom row first: the floor skips the flip
+                            else:
+                                img = np.ascontiguousarray(r.render(posed))
+                            w.write(img)
+                    e2e = (time.perf_counter() - t0) / len(values)
+                    cpu = (cpu_seconds() - c0) / len(values)
+                results[row].append(
+                    (ms(t_pose), ms(t_norm), ms(t_render), 1000 * t_encode, 1000 * e2e, 1000 * cpu)
+                )
+        print(f"{'row':<15} {'pose':>6} {'normals':>8} {'render':>7} {'encode':>7} "
+              f"{'e2e ms':>7} {'e2e fps':>8} {'cpu ms':>7}")  # fmt: skip
+        best = {}
+        for row in rows:
+            b = min(results[row], key=lambda x: x[4])
+            best[row] = b
+            print(f"{row:<15} {b[0]:6.2f} {b[1]:8.2f} {b[2]:7.2f} {b[3]:7.2f} {b[4]:7.2f} "
+                  f"{1000 / b[4]:8.1f} {b[5]:7.2f}")  # fmt: skip
+        if "floor-msaa4" in best and "lipstim-msaa4" in best:
+            f, m = best["floor-msaa4"], best["lipstim-msaa4"]
+            print(f"lipstim msaa4 / floor: render {m[2] / f[2]:.2f}x, normals+render "
+                  f"{(m[1] + m[2]) / (f[1] + f[2]):.2f}x, e2e {m[4] / f[4]:.2f}x")  # fmt: skip
+        if "naive-msaa4" in best and "lipstim-msaa4" in best:
+            n, m = best["naive-msaa4"], best["lipstim-msaa4"]
+            print(f"naive / lipstim msaa4: normals+render {(n[1] + n[2]) / (m[1] + m[2]):.1f}x, "
+                  f"e2e {n[4] / m[4]:.1f}x")  # fmt: skip
+        for row in rows:
+            if not row.startswith("naive"):
+                made[row].close()
+        if "naive-msaa4" in made:
+            made["naive-msaa4"].close()
 
 
 if __name__ == "__main__":

@@ -30,6 +30,8 @@ r = FaceRenderer(face.parts, view="mouth", size=size, backend=backend, outputs=o
 rest = r.render(face.pose({"jaw_deg": 0.0}))
 open_ = r.render(face.pose({"jaw_deg": 20.0}))
 again = r.render(face.pose({"jaw_deg": 20.0}))
+seq = [f.images["video"] for f in r.render_sequence(
+    face.pose({"jaw_deg": j}) for j in (0.0, 20.0, 20.0, 0.0))]
 camera, working = r.camera, r.working
 r.close()
 # A renderer built directly on the deformed mesh, never updated: the reference.
@@ -67,6 +69,7 @@ print(json.dumps({
     "update_equals_reference": bool(np.array_equal(open_, ref)),
     "update_changes_image": bool(np.any(open_ != rest)),
     "repeatable": bool(np.array_equal(open_, again)),
+    "pipelined_same": [bool(np.array_equal(a, b)) for a, b in zip(seq, [rest, open_, again, rest])],
     "msaa_big_differences": int(np.sum(np.abs(ms_open.astype(int) - open_).max(axis=2) > 8)),
     "msaa_any_difference": int(np.sum(np.any(ms_open != open_, axis=2))),
     "floor_shape": list(floor_img.shape), "floor_lit": int((floor_img > 60).sum()),
@@ -102,6 +105,8 @@ def test_vertex_update_reaches_the_gpu(report):
     assert report["update_changes_image"]
     assert report["update_equals_reference"]
     assert report["repeatable"]
+    # The pipelined sequence draws exactly the frames one-at-a-time rendering draws.
+    assert report["pipelined_same"] == [True] * 4
 
 
 def test_jaw_opens_the_rendered_mouth(report):

@@ -209,14 +209,19 @@ def make_renderer(face: Face, s: Settings, outputs, exposure: float | None = Non
 def render_frames(
     timeline: Timeline, face: Face, renderer: FaceRenderer, measure: list | None = None
 ) -> Iterator[RenderedFrame]:
-    """Each frame of ``timeline`` rendered, in order; lip apertures appended to ``measure``."""
+    """Each frame of ``timeline`` rendered, in order (pipelined: frame n + 1 is posed while
+    frame n rasterises); lip apertures appended to ``measure``."""
     rest = face.pose({})
     n_in, n_body = timeline.lead_in_frames, timeline.frame_count - timeline.lead_out_frames
-    for n in range(timeline.frame_count):
-        posed = face.pose(timeline.tracks.frame(n)) if n_in <= n < n_body else rest
-        if measure is not None:
-            measure.append(round(face.lip_aperture(posed["skin"]), 4))
-        yield renderer.render_frame(posed)
+
+    def poses():
+        for n in range(timeline.frame_count):
+            posed = face.pose(timeline.tracks.frame(n)) if n_in <= n < n_body else rest
+            if measure is not None:
+                measure.append(round(face.lip_aperture(posed["skin"]), 4))
+            yield posed
+
+    return renderer.render_sequence(poses())
 
 
 def equalise(timeline: Timeline, face: Face, s: Settings, outputs) -> Equalisation:

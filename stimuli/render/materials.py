@@ -22,13 +22,16 @@ LIPS = "lips"
 
 @dataclass(frozen=True)
 class Material:
-    """Blinn-Phong terms: ``specular`` reflectance (0..1) and ``shininess`` exponent (>= 1)."""
+    """Blinn-Phong terms: ``specular`` reflectance (0..1), ``shininess`` exponent (>= 1), and
+    whether the part is shaded per pixel (small sharp highlights) or per vertex."""
 
     specular: float
     shininess: float
+    per_pixel: bool = False
 
     def as_dict(self) -> dict:
-        return {"specular": self.specular, "shininess": self.shininess}
+        return {"specular": self.specular, "shininess": self.shininess,
+                "shading": "per pixel" if self.per_pixel else "per vertex"}  # fmt: skip
 
 
 def load_materials(presets: str | Path = "materials") -> dict[str, Material]:
@@ -38,9 +41,13 @@ def load_materials(presets: str | Path = "materials") -> dict[str, Material]:
     for kind, spec in table.data.items():
         if not isinstance(spec, Mapping):
             raise table.error(kind, "must be a table with specular and shininess")
+        per_pixel = spec.get("per_pixel", False)
+        if not isinstance(per_pixel, bool):
+            raise table.error(f"{kind}.per_pixel", f"must be true or false, got {per_pixel!r}")
         out[kind] = Material(
             table.number(spec, "specular", kind, lo=0.0, hi=1.0),
             table.number(spec, "shininess", kind, lo=1.0, hi=10000.0),
+            per_pixel,
         )
     if "default" not in out:
         raise table.error("default", "missing; every material file needs a [default] table")
@@ -52,7 +59,7 @@ def _override(base: Material, spec: Mapping | None) -> Material:
         return base
     spec_value = spec.get("specular", base.specular)
     shininess = spec.get("shininess", base.shininess)
-    return Material(float(spec_value), max(1.0, float(shininess)))
+    return Material(float(spec_value), max(1.0, float(shininess)), base.per_pixel)
 
 
 def material_for(part_name: str, part_spec: Mapping | None, defaults: Mapping) -> Material:
@@ -79,9 +86,9 @@ def lip_weights(colours: np.ndarray, skin_rgb, lips_rgb, tolerance: float = 0.15
 
 def vertex_materials(
     parts: Mapping, face_table: Mapping | None = None, presets: str | Path = "materials"
-) -> tuple[dict[str, np.ndarray], dict]:
-    """Per-vertex ``(N, 2)`` float32 ``[specular, shininess]`` for each part, and a record
-    of the materials used (for the sidecar).
+) -> tuple[dict[str, np.ndarray], set[str], dict]:
+    """Per-vertex ``(N, 2)`` float32 ``[specular, shininess]`` for each part, the names of
+    the parts shaded per pixel, and a record of the materials used (for the sidecar).
 
     ``face_table`` is the face's TOML data (its ``colours`` and optional ``materials.lips``);
     without it there is no separate lips material.
@@ -89,9 +96,11 @@ def vertex_materials(
     defaults = load_materials(presets)
     face_materials = (face_table or {}).get("materials", {})
     colours = (face_table or {}).get("colours", {})
-    out, record = {}, {}
+    out, record, per_pixel = {}, {}, set()
     for name, part in parts.items():
         mat = material_for(name, getattr(part, "material", None), defaults)
+        if mat.per_pixel:
+            per_pixel.add(name)
         attrs = np.empty((len(part.vertices), 2), dtype=np.float64)
         attrs[:] = (mat.specular, mat.shininess)
         record[name] = mat.as_dict()
@@ -105,4 +114,4 @@ def vertex_materials(
                 "vertices_with_weight_over_half": int((w > 0.5).sum()),
             }
         out[name] = attrs.astype(np.float32)
-    return out, record
+    return out, per_pixel, record

@@ -23,7 +23,7 @@ light into RGBA16F, or RGBA32F when a float32 output is asked for.  The sidecar 
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +53,12 @@ DTYPES = ("uint8", "uint16", "float16", "float32")
 # colour-science derives it from the primaries (a test checks they agree).
 BT709_LUMINANCE = (0.21263901, 0.71516868, 0.07219232)
 MAX_SIDE, MAX_PIXELS = 1920, 1920 * 1080
+_READ_TYPES = {
+    "uint8": ("GL_UNSIGNED_BYTE", np.uint8),
+    "uint16": ("GL_UNSIGNED_SHORT", np.uint16),
+    "float16": ("GL_HALF_FLOAT", np.float16),
+    "float32": ("GL_FLOAT", np.float32),
+}
 
 
 @dataclass(frozen=True)
@@ -197,7 +203,9 @@ class FaceRenderer:
         )
         self._coded = outputs[0] if coded else None
         self._parts = dict(parts)
-        self._materials, self.materials_record = vertex_materials(parts, face_table)
+        self._materials, self._per_pixel, self.materials_record = vertex_materials(
+            parts, face_table
+        )
 
         _, self.backend = import_pyrender(backend)
         from OpenGL import GL
@@ -233,13 +241,22 @@ class FaceRenderer:
                 shape=(nv, len(faces)),
             )
             self._topology[n] = ((faces[:, 0].copy(), faces[:, 1].copy(), faces[:, 2].copy()), op)
-        indices = np.concatenate(
-            [
-                np.asarray(self._parts[n].faces, dtype=np.uint32).reshape(-1) + starts[i]
-                for i, n in enumerate(names)
-            ]
-        ).astype(np.uint32)
-        self._n_indices = len(indices)
+        # Index order: the per-vertex-lit parts first (in part order: the skin first lets the
+        # depth test reject hidden fragments early), then the per-pixel-lit ones; one draw call
+        # per program.
+        groups = (
+            [i for i, n in enumerate(names) if n not in self._per_pixel],
+            [i for i, n in enumerate(names) if n in self._per_pixel],
+        )
+        chunks = [
+            np.asarray(self._parts[names[i]].faces, dtype=np.uint32).reshape(-1) + starts[i]
+            for group in groups
+            for i in group
+        ]
+        indices = np.concatenate(chunks).astype(np.uint32)
+        n_vertex_lit = sum(self._parts[names[i]].faces.size for i in groups[0])
+        self._draws = [(False, 0, n_vertex_lit), (True, n_vertex_lit, len(indices) - n_vertex_lit)]
+        self._draws = [d for d in self._draws if d[2] > 0]
         static = np.hstack(
             [
                 np.vstack([np.asarray(self._parts[n].colours, dtype=np.float32) for n in names]),
@@ -280,16 +297,23 @@ class FaceRenderer:
         self._build_targets()
 
     def _build_shading(self) -> None:
+        self._programs = {}
+        for per_pixel in sorted({d[0] for d in self._draws}):
+            self._programs[per_pixel] = self._shading_program(per_pixel)
+
+    def _shading_program(self, per_pixel: bool):
         gl = self._gl
         lights = self.lighting.lights
         defines = {"N_LIGHTS": max(1, len(lights))}
+        if not per_pixel:
+            defines["VERTEX_LIT"] = True
         if self._coded is not None:
             defines.update(CODED=True, TABLE_N=len(self._coded.table))
-        self._shade = compile_program(
-            gl, shaders.source(shaders.SHADE_VS, {}), shaders.source(shaders.SHADE_FS, defines)
+        prog = compile_program(
+            gl, shaders.source(shaders.SHADE_VS, defines), shaders.source(shaders.SHADE_FS, defines)
         )
-        gl.glUseProgram(self._shade)
-        u = lambda name: gl.glGetUniformLocation(self._shade, name)  # noqa: E731
+        gl.glUseProgram(prog)
+        u = lambda name: gl.glGetUniformLocation(prog, name)  # noqa: E731
         w, h = self.size
         view_proj = self.camera.projection(w / h) @ self.camera.view_matrix()
         gl.glUniformMatrix4fv(u("u_view_proj"), 1, gl.GL_TRUE, view_proj.astype(np.float32))
@@ -305,6 +329,7 @@ class FaceRenderer:
         if self._coded is not None:
             gl.glUniform1i(u("u_table"), 0)
         gl.glUseProgram(0)
+        return prog
 
     def _renderbuffer(self, fmt, samples: int, w: int, h: int) -> int:
         gl = self._gl
@@ -426,42 +451,46 @@ class FaceRenderer:
         pos32 = positions.astype(np.float32)
         return np.ascontiguousarray(np.hstack([pos32, _normals(pos32, corners, op)]))
 
+    def prepare(self, positions: Mapping[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
+        """CPU work for new vertex positions: each changed part's interleaved positions and
+        normals.  Parts whose positions equal their last upload are left out."""
+        blocks = []
+        for name, pos in positions.items():
+            part = self._parts.get(name)
+            if part is None:
+                raise LipstimError(
+                    f"no part '{name}' in this renderer; parts: {', '.join(self._parts)}"
+                )
+            pos = np.asarray(pos, dtype=np.float64)
+            if pos.shape != np.shape(part.vertices):
+                raise ValueError(f"{name}: positions {pos.shape} != {np.shape(part.vertices)}")
+            if np.array_equal(pos, self._last[name]):
+                continue  # unchanged since the last upload: nothing to send
+            self._last[name] = pos.copy()
+            blocks.append((name, self._vertex_block(name, pos)))
+        return blocks
+
+    def _send(self, blocks: list[tuple[str, np.ndarray]]) -> None:
+        """Overwrite the prepared parts' ranges of the vertex buffer in place."""
+        if not blocks:
+            return
+        gl = self._gl
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
+        for name, block in blocks:
+            start = self._ranges[name][0]
+            gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
+
     def upload(self, positions: Mapping[str, np.ndarray]) -> None:
         """Send new vertex positions (and their normals) for some or all parts; parts whose
         positions did not change since their last upload are skipped."""
         self._platform.make_current()
-        for name, pos in positions.items():
-            self._upload(name, pos)
+        self._send(self.prepare(positions))
 
-    def _upload(self, name: str, positions: np.ndarray) -> None:
-        part = self._parts.get(name)
-        if part is None:
-            raise LipstimError(
-                f"no part '{name}' in this renderer; parts: {', '.join(self._parts)}"
-            )
-        positions = np.asarray(positions, dtype=np.float64)
-        if positions.shape != np.shape(part.vertices):
-            raise ValueError(f"{name}: positions {positions.shape} != {np.shape(part.vertices)}")
-        if np.array_equal(positions, self._last[name]):
-            return  # unchanged since the last upload: nothing to send
-        block = self._vertex_block(name, positions)
+    def _draw(self) -> None:
+        """The shading pass, submitted and flushed: the rasteriser starts on it while the
+        caller goes on."""
         gl = self._gl
-        start = self._ranges[name][0]
-        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
-        gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
-        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
-        self._last[name] = positions.copy()
-
-    def render_frame(self, positions: Mapping[str, np.ndarray] | None = None) -> RenderedFrame:
-        """Draw one frame and read back every output.
-
-        Parameters
-        ----------
-        positions : dict part name -> (N, 3) float mm, optional
-            New vertex positions for some or all parts (others keep their last positions).
-        """
-        gl = self._gl
-        self.upload(positions or {})
         w, h = self.size
         k = self._scale
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._work_fbo)
@@ -469,22 +498,25 @@ class FaceRenderer:
         gl.glClearColor(*self._clear)
         gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
         gl.glEnable(gl.GL_DEPTH_TEST)
-        gl.glUseProgram(self._shade)
         if self._coded is not None:
             gl.glActiveTexture(gl.GL_TEXTURE0)
             gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures[self._coded.name])
         gl.glBindVertexArray(self._vao)
-        gl.glDrawElements(gl.GL_TRIANGLES, self._n_indices, gl.GL_UNSIGNED_INT, None)
+        for per_pixel, first, count in self._draws:
+            gl.glUseProgram(self._programs[per_pixel])
+            gl.glDrawElements(
+                gl.GL_TRIANGLES, count, gl.GL_UNSIGNED_INT, ctypes.c_void_p(4 * first)
+            )
+        gl.glFlush()
+
+    def _finish(self) -> RenderedFrame:
+        """Resolve and encode every output from the shading pass, and read them back."""
+        gl = self._gl
+        w, h = self.size
         gl.glDisable(gl.GL_DEPTH_TEST)
         gl.glBindVertexArray(self._empty_vao)
         gl.glViewport(0, 0, w, h)
         images, luminance = {}, 0.0
-        read_type = {
-            "uint8": (gl.GL_UNSIGNED_BYTE, np.uint8),
-            "uint16": (gl.GL_UNSIGNED_SHORT, np.uint16),
-            "float16": (gl.GL_HALF_FLOAT, np.float16),
-            "float32": (gl.GL_FLOAT, np.float32),
-        }
         for i, (o, fbo, prog) in enumerate(self._passes):
             gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
             gl.glUseProgram(prog)
@@ -497,10 +529,10 @@ class FaceRenderer:
                 gl.glActiveTexture(gl.GL_TEXTURE2)
                 gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures["decode"])
             gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
-            gl_type, np_type = read_type[o.dtype]
+            gl_type, np_type = _READ_TYPES[o.dtype]
             image = np.empty((h, w, 3), np_type)
             gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0)
-            gl.glReadPixels(0, 0, w, h, gl.GL_RGB, gl_type, image.ctypes.data)
+            gl.glReadPixels(0, 0, w, h, gl.GL_RGB, getattr(gl, gl_type), image.ctypes.data)
             images[o.name] = image
             if i == 0:
                 lum = np.empty((h, w), np.float32)
@@ -509,6 +541,43 @@ class FaceRenderer:
                 luminance = float(np.mean(lum, dtype=np.float64))
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, 0)
         return RenderedFrame(images, luminance)
+
+    def render_frame(self, positions: Mapping[str, np.ndarray] | None = None) -> RenderedFrame:
+        """Draw one frame and read back every output.
+
+        Parameters
+        ----------
+        positions : dict part name -> (N, 3) float mm, optional
+            New vertex positions for some or all parts (others keep their last positions).
+        """
+        self._platform.make_current()
+        self._send(self.prepare(positions or {}))
+        self._draw()
+        return self._finish()
+
+    def render_sequence(
+        self, frames: Iterable[Mapping[str, np.ndarray]]
+    ) -> Iterator[RenderedFrame]:
+        """Render each positions mapping of ``frames`` in order, pipelined: while the
+        rasteriser draws frame n, the next positions are produced (the iterable's own work,
+        e.g. posing the face) and their normals computed.  The frames are the same, byte for
+        byte, as :meth:`render_frame` one at a time would give."""
+        it = iter(frames)
+        nxt = next(it, None)
+        blocks = self.prepare(nxt) if nxt is not None else None
+        try:
+            while blocks is not None:
+                self._platform.make_current()
+                self._send(blocks)
+                self._draw()
+                blocks = None
+                nxt = next(it, None)
+                blocks = self.prepare(nxt) if nxt is not None else None
+                self._platform.make_current()
+                yield self._finish()
+        finally:
+            for name, _ in blocks or ():  # prepared but never sent: force the next upload
+                self._last[name] = np.full_like(self._last[name], np.nan)
 
     def render(self, positions: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
         """Draw one frame; returns the first output's ``(H, W, 3)`` image."""

@@ -1,14 +1,20 @@
-"""GLSL sources of lipstim's draw path (text only; compiled in :mod:`pyrender_adapter`).
+"""GLSL sources of lipstim's draw path (text only; compiled by :mod:`stimuli.render.renderer`).
 
 Two passes per frame:
 
-1. **Shading** (``SHADE_VS``/``SHADE_FS``): Blinn-Phong in linear light, per fragment::
+1. **Shading** (``SHADE_VS``/``SHADE_FS``, the equation in ``LIGHTING_FN``): Blinn-Phong in
+   linear light::
 
        L = exposure * ( albedo * (ambient + sum_i E_i * max(0, n.l_i))
                         + sum_i E_i * ks * (s + 8) / 8 * max(0, n.h_i)^s * max(0, n.l_i) )
 
    with per-vertex albedo (the face's linear colours), specular reflectance ``ks`` and
    shininess ``s`` (:mod:`stimuli.render.materials`), lights from :mod:`stimuli.render.scene`.
+   Glossy parts (eyes, teeth: ``per_pixel`` materials) evaluate it per fragment, from the
+   interpolated normal, so their small highlights are sharp; the rest (``VERTEX_LIT``) per
+   vertex, the colour interpolated (Gouraud).  With triangles a few pixels across that looks
+   the same, and on Mesa's llvmpipe, whose multisampling shades far more fragments than
+   pixels, it is what keeps 4x MSAA affordable.
    The result goes to the working buffer either as linear light (float16/float32) or, when
    every output is 8-bit in one transfer function, already encoded by that output's table
    (``CODED``), so the 8-bit buffer spends its precision perceptually.
@@ -26,21 +32,53 @@ The transfer functions are never written as formulas here: tables carry them.
 
 from __future__ import annotations
 
+LIGHTING_FN = """
+uniform vec3 u_eye;
+uniform vec3 u_ambient;
+uniform vec3 u_light_dir[N_LIGHTS];
+uniform vec3 u_light_rad[N_LIGHTS];
+uniform float u_exposure;
+vec3 shade(vec3 p, vec3 n, vec3 albedo, vec2 material) {
+    n = normalize(n);
+    vec3 v = normalize(u_eye - p);
+    float ks = material.x;
+    float s = material.y;
+    float norm = (s + 8.0) / 8.0;
+    vec3 c = u_ambient * albedo;
+    for (int i = 0; i < N_LIGHTS; ++i) {
+        float ndl = max(dot(n, u_light_dir[i]), 0.0);
+        vec3 h = normalize(u_light_dir[i] + v);
+        float spec = ndl > 0.0 ? ks * norm * pow(max(dot(n, h), 0.0), s) : 0.0;
+        c += u_light_rad[i] * (albedo * ndl + spec * ndl);
+    }
+    return c * u_exposure;
+}
+"""
+
 SHADE_VS = """
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_albedo;
 layout(location = 3) in vec2 a_material;
 uniform mat4 u_view_proj;
+#ifdef VERTEX_LIT
+LIGHTING_FN
+out vec3 v_colour;
+#else
 out vec3 v_position;
 out vec3 v_normal;
 out vec3 v_albedo;
 out vec2 v_material;
+#endif
 void main() {
+#ifdef VERTEX_LIT
+    v_colour = shade(a_position, a_normal, a_albedo, a_material);
+#else
     v_position = a_position;
     v_normal = a_normal;
     v_albedo = a_albedo;
     v_material = a_material;
+#endif
     gl_Position = u_view_proj * vec4(a_position, 1.0);
 }
 """
@@ -57,33 +95,25 @@ vec3 encode(vec3 c) { return vec3(encode1(c.r), encode1(c.g), encode1(c.b)); }
 """
 
 SHADE_FS = """
+#ifdef VERTEX_LIT
+in vec3 v_colour;
+#else
 in vec3 v_position;
 in vec3 v_normal;
 in vec3 v_albedo;
 in vec2 v_material;
-uniform vec3 u_eye;
-uniform vec3 u_ambient;
-uniform vec3 u_light_dir[N_LIGHTS];
-uniform vec3 u_light_rad[N_LIGHTS];
-uniform float u_exposure;
+LIGHTING_FN
+#endif
 out vec4 o_colour;
 #ifdef CODED
 ENCODE_FN
 #endif
 void main() {
-    vec3 n = normalize(v_normal);
-    vec3 v = normalize(u_eye - v_position);
-    float ks = v_material.x;
-    float s = v_material.y;
-    float norm = (s + 8.0) / 8.0;
-    vec3 c = u_ambient * v_albedo;
-    for (int i = 0; i < N_LIGHTS; ++i) {
-        float ndl = max(dot(n, u_light_dir[i]), 0.0);
-        vec3 h = normalize(u_light_dir[i] + v);
-        float spec = ndl > 0.0 ? ks * norm * pow(max(dot(n, h), 0.0), s) : 0.0;
-        c += u_light_rad[i] * (v_albedo * ndl + spec * ndl);
-    }
-    c *= u_exposure;
+#ifdef VERTEX_LIT
+    vec3 c = v_colour;
+#else
+    vec3 c = shade(v_position, v_normal, v_albedo, v_material);
+#endif
 #ifdef CODED
     o_colour = vec4(encode(c), 1.0);
 #else
@@ -159,4 +189,5 @@ def source(body: str, defines: dict[str, object]) -> str:
     lines = ["#version 330 core"]
     for key, value in defines.items():
         lines.append(f"#define {key}" if value is True else f"#define {key} {value}")
-    return "\n".join(lines) + "\n" + body.replace("ENCODE_FN", ENCODE_FN)
+    body = body.replace("ENCODE_FN", ENCODE_FN).replace("LIGHTING_FN", LIGHTING_FN)
+    return "\n".join(lines) + "\n" + body
