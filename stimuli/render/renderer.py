@@ -123,10 +123,18 @@ def check_size(size) -> tuple[int, int]:
 
 
 def _normals(positions: np.ndarray, corners, operator) -> np.ndarray:
-    """``(N, 3)`` float32 unit vertex normals (area-weighted face normals summed at corners)."""
-    v = positions.astype(np.float32, copy=False)
-    a = v[corners[0]]
-    fn = np.cross(v[corners[1]] - a, v[corners[2]] - a)
+    """``(N, 3)`` float32 unit vertex normals: area-weighted face normals summed at the
+    corners (``operator``, a sparse vertex x face incidence matrix).  Coordinates are gathered
+    one axis at a time, which is several times faster than gathering (N, 3) rows."""
+    v = np.asarray(positions, dtype=np.float32)
+    x, y, z = (np.ascontiguousarray(v[:, k]) for k in range(3))
+    a, b, c = corners
+    ex1, ey1, ez1 = x[b] - x[a], y[b] - y[a], z[b] - z[a]
+    ex2, ey2, ez2 = x[c] - x[a], y[c] - y[a], z[c] - z[a]
+    fn = np.empty((len(a), 3), np.float32)
+    fn[:, 0] = ey1 * ez2 - ez1 * ey2
+    fn[:, 1] = ez1 * ex2 - ex1 * ez2
+    fn[:, 2] = ex1 * ey2 - ey1 * ex2
     n = operator @ fn
     length = np.sqrt(np.einsum("ij,ij->i", n, n))
     n /= np.where(length > 0, length, 1.0)[:, None]

@@ -12,9 +12,11 @@ Two passes per frame:
    shininess ``s`` (:mod:`stimuli.render.materials`), lights from :mod:`stimuli.render.scene`.
    Glossy parts (eyes, teeth: ``per_pixel`` materials) evaluate it per fragment, from the
    interpolated normal, so their small highlights are sharp; the rest (``VERTEX_LIT``) per
-   vertex, the colour interpolated (Gouraud).  With triangles a few pixels across that looks
-   the same, and on Mesa's llvmpipe, whose multisampling shades far more fragments than
-   pixels, it is what keeps 4x MSAA affordable.
+   vertex, the colour interpolated (Gouraud); in the 8-bit fast path that colour is encoded
+   at the vertex and interpolated as code values (across a triangle a few pixels wide the
+   difference from interpolating linear light is below a tenth of a code value).  With such
+   small triangles this looks the same as per-pixel shading, and on Mesa's llvmpipe, whose
+   multisampling shades far more fragments than pixels, it is what keeps 4x MSAA affordable.
    The result goes to the working buffer either as linear light (float16/float32) or, when
    every output is 8-bit in one transfer function, already encoded by that output's table
    (``CODED``), so the 8-bit buffer spends its precision perceptually.
@@ -63,6 +65,9 @@ layout(location = 3) in vec2 a_material;
 uniform mat4 u_view_proj;
 #ifdef VERTEX_LIT
 LIGHTING_FN
+#ifdef CODED
+ENCODE_FN
+#endif
 out vec3 v_colour;
 #else
 out vec3 v_position;
@@ -72,7 +77,11 @@ out vec2 v_material;
 #endif
 void main() {
 #ifdef VERTEX_LIT
+#ifdef CODED
+    v_colour = encode(shade(a_position, a_normal, a_albedo, a_material));
+#else
     v_colour = shade(a_position, a_normal, a_albedo, a_material);
+#endif
 #else
     v_position = a_position;
     v_normal = a_normal;
@@ -105,19 +114,19 @@ in vec2 v_material;
 LIGHTING_FN
 #endif
 out vec4 o_colour;
-#ifdef CODED
+#if defined(CODED) && !defined(VERTEX_LIT)
 ENCODE_FN
 #endif
 void main() {
 #ifdef VERTEX_LIT
-    vec3 c = v_colour;
+    o_colour = vec4(v_colour, 1.0);  // linear light, or already encoded (CODED)
 #else
     vec3 c = shade(v_position, v_normal, v_albedo, v_material);
-#endif
 #ifdef CODED
     o_colour = vec4(encode(c), 1.0);
 #else
     o_colour = vec4(c, 1.0);
+#endif
 #endif
 }
 """
