@@ -194,7 +194,8 @@ def test_frames_webm_and_checksums_of_everything(full):
     from stimuli.encode.frames import read_frame
 
     video, sidecar = full
-    folder = video.parent / sidecar["files"]["frames"]["folder"]
+    folder = video.parent / sidecar["frames"]["folder"]
+    assert all(isinstance(v, str) for v in sidecar["files"].values())
     pngs = sorted(folder.iterdir())
     assert len(pngs) == sidecar["frame_count"] == probe(video)["decoded_frames"]
     pixels, attrs = read_frame(pngs[22])

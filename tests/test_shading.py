@@ -192,3 +192,13 @@ def test_transfer_tables_match_colour_science_and_the_standards():
         colour.transfer_table("pq")
     with pytest.raises(LipstimError, match="must be uint8 or uint16"):
         colour.output("x", "srgb", "float16")
+
+
+def test_sizes_up_to_1920x1080_and_the_limits():
+    with FaceRenderer({"square": square(0.5)}, size=(1920, 1080), camera=CAMERA,
+                      outputs=[colour.output("v8", "bt709", "uint8")], lighting=lighting()) as r:  # fmt: skip
+        image = r.render()
+    assert image.shape == (1080, 1920, 3) and np.all(image == round(255 * bt709(0.5)))
+    for bad in ((1921, 1080), (1920, 1082), (322, 241)):
+        with pytest.raises(LipstimError, match="must be even, 16..1920"):
+            FaceRenderer({"square": square(0.5)}, size=bad, camera=CAMERA)

@@ -293,10 +293,9 @@ def _say(args) -> int:
         files = sidecar["files"]
         if "webm" in files:
             print(f"      {stem}.webm")
-        if "frames" in files:
-            print(
-                f"      {files['frames']['count']} frames in {stem.parent / files['frames']['folder']}/"
-            )
+        if "frames" in sidecar:
+            frames = sidecar["frames"]
+            print(f"      {frames['count']} frames in {stem.parent / frames['folder']}/")
     return 0
 
 

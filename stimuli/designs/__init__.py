@@ -1,2 +1,2 @@
-"""stimuli.designs: what experimenters order.  ``stimulus`` renders one stimulus end to end;
-``vcv`` lays out a/b/a sets."""
+"""stimuli.designs: what experimenters order.  ``stimulus`` renders one stimulus end to end
+(``sidecar`` records it, ``luminance`` equalises it); ``vcv`` lays out a/b/a sets."""

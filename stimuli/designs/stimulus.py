@@ -359,11 +359,13 @@ def render_stimulus(
     if webm_path is not None:
         files["webm"] = webm_path.name
         encoding["webm"] = {**colour.describe("bt709", "8-bit"), **video.targets[1].describe()}
+    frames_record = None
     if fmt is not None:
-        files["frames"] = {
+        frames_record = {
             "folder": frames_dir.name,
             "pattern": f"{stem.name}_%05d{fmt.suffix}",
             "count": timeline.frame_count,
+            "format": fmt.name,
         }
         encoding["frames"] = {"format": fmt.name, **colour.describe(fmt.transfer, fmt.bits)}
     sidecar = {
@@ -400,6 +402,8 @@ def render_stimulus(
         "files": files,
         "sha256": digests,
     }
+    if frames_record is not None:
+        sidecar["frames"] = frames_record  # "files" stays a flat name -> file map
     if equalised is not None:
         sidecar["measures"]["luminance_equalisation"] = equalised.as_dict()
     if audio_record is not None:
