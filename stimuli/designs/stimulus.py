@@ -37,7 +37,8 @@ from stimuli.encode.ffmpeg import VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import Face, load_face
-from stimuli.render.renderer import ANTIALIASING, FaceRenderer, RenderedFrame, check_size
+from stimuli.render.outputs import RenderedFrame
+from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
 from stimuli.render.scene import load_background, load_lighting, load_view
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError

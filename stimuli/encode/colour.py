@@ -21,7 +21,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from stimuli.render.renderer import Output
+from stimuli.render.outputs import Output
 from visemes.errors import LipstimError
 
 TABLE_SIZE = 4096

@@ -24,12 +24,18 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from stimuli.render import shaders
 from stimuli.render.materials import vertex_materials
+from stimuli.render.outputs import (
+    LINEAR_FLOAT,
+    READ_TYPES,
+    Output,
+    RenderedFrame,
+    working_buffer,
+)
 from stimuli.render.pyrender_adapter import (
     compile_program,
     import_pyrender,
@@ -48,62 +54,10 @@ from stimuli.render.scene import (
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
-DTYPES = ("uint8", "uint16", "float16", "float32")
 # Relative luminance of linear BT.709 RGB (D65): the Y row of the RGB->XYZ matrix, as
 # colour-science derives it from the primaries (a test checks they agree).
 BT709_LUMINANCE = (0.21263901, 0.71516868, 0.07219232)
 MAX_SIDE, MAX_PIXELS = 1920, 1920 * 1080
-_READ_TYPES = {
-    "uint8": ("GL_UNSIGNED_BYTE", np.uint8),
-    "uint16": ("GL_UNSIGNED_SHORT", np.uint16),
-    "float16": ("GL_HALF_FLOAT", np.float16),
-    "float32": ("GL_FLOAT", np.float32),
-}
-
-
-@dataclass(frozen=True)
-class Output:
-    """One image read back per frame.
-
-    Attributes
-    ----------
-    name : key of the image in :meth:`FaceRenderer.render_frame`'s result.
-    transfer : label of its encoding (``"bt709"``, ``"srgb"``, ``"linear"``), recorded.
-    dtype : ``uint8``, ``uint16`` (encoded code values) or ``float16``/``float32`` (linear).
-    table : ``(N,)`` float32 transfer table over ``L = (k / (N - 1))**2``, giving code values
-        in [0, 1]; required for integer outputs, absent for linear ones.
-    inverse : ``(256,)`` float32, 8-bit code -> linear light; required for ``uint8`` outputs.
-    """
-
-    name: str
-    transfer: str
-    dtype: str
-    table: np.ndarray | None = None
-    inverse: np.ndarray | None = None
-
-    def __post_init__(self):
-        if self.dtype not in DTYPES:
-            raise LipstimError(f"output '{self.name}': dtype '{self.dtype}' not in {DTYPES}")
-        if self.dtype.startswith("uint") and self.table is None:
-            raise LipstimError(f"output '{self.name}': an integer output needs a transfer table")
-        if self.dtype == "uint8" and self.inverse is None:
-            raise LipstimError(f"output '{self.name}': an 8-bit output needs its inverse table")
-
-    @property
-    def encoded(self) -> bool:
-        return self.table is not None
-
-
-LINEAR_FLOAT = Output("linear", "linear", "float32")
-
-
-@dataclass
-class RenderedFrame:
-    """One frame's images (by output name, ``(H, W, 3)``, row 0 at the top) and its mean
-    relative luminance (BT.709 weights, linear light clipped to [0, 1])."""
-
-    images: dict[str, np.ndarray]
-    mean_luminance: float
 
 
 def check_size(size) -> tuple[int, int]:
@@ -201,15 +155,7 @@ class FaceRenderer:
         self.camera = camera or frame_camera(
             load_view(view), parts, landmarks or {}, width / height
         )
-        coded = all(o.dtype == "uint8" for o in outputs) and len({o.transfer for o in outputs}) == 1
-        self.working = (
-            f"rgba8 {outputs[0].transfer}-coded"
-            if coded
-            else "rgba32f linear"
-            if any(o.dtype == "float32" for o in outputs)
-            else "rgba16f linear"
-        )
-        self._coded = outputs[0] if coded else None
+        self.working, self._coded = working_buffer(outputs)
         self._parts = dict(parts)
         self._materials, self._per_pixel, self.materials_record = vertex_materials(
             parts, face_table
@@ -537,7 +483,7 @@ class FaceRenderer:
                 gl.glActiveTexture(gl.GL_TEXTURE2)
                 gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures["decode"])
             gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
-            gl_type, np_type = _READ_TYPES[o.dtype]
+            gl_type, np_type = READ_TYPES[o.dtype]
             image = np.empty((h, w, 3), np_type)
             gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0)
             gl.glReadPixels(0, 0, w, h, gl.GL_RGB, getattr(gl, gl_type), image.ctypes.data)
