@@ -95,10 +95,18 @@ def _render_options(p: argparse.ArgumentParser) -> None:
         "(sRGB), exr-half, exr-float (linear light)",
     )
     g.add_argument(
-        "--lead-in-ms", type=float, default=0.0, help="neutral frames before the utterance (ms)"
+        "--lead-in-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="neutral frames before the utterance (ms)",
     )
     g.add_argument(
-        "--lead-out-ms", type=float, default=0.0, help="neutral frames after the utterance (ms)"
+        "--lead-out-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="neutral frames after the utterance (ms)",
     )
 
 
@@ -108,12 +116,14 @@ def _audio_options(p: argparse.ArgumentParser) -> None:
         "--audio",
         type=Path,
         default=None,
-        help="mono 16-bit WAV to mux (t = 0 at the first phoneme frame)",
+        metavar="FILE.wav",
+        help="mono 16-bit WAV to mux; its t = 0 is the utterance's (after any lead-in)",
     )
     g.add_argument(
         "--audio-offset-ms",
         type=float,
         default=0.0,
+        metavar="MS",
         help="audio-video offset in ms: positive delays the audio, negative = audio first",
     )
     g.add_argument(
