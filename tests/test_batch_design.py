@@ -98,7 +98,7 @@ frames = true
     ]
     s = d.stimuli[3]
     assert s.settings.size == (160, 120) and s.settings.view == "profile"
-    assert s.settings.crf == 23 and s.settings.frames is True and s.text == "u/m/u"
+    assert s.settings.crf == 23 and s.settings.frames == "png8" and s.text == "u/m/u"
 
 
 def test_every_shipped_view_and_text_factor(tmp_path):

@@ -140,7 +140,9 @@ def test_contact_sheet_shows_the_mouth_open_on_the_vowel_and_shut_on_b(vcv):
         x = 4 + i * 164
         tiles.append(img[24 : 24 + 120, x : x + 160])
     dark = [(t.sum(axis=2) < 90).sum() for t in tiles]
-    assert dark[1] > 5 * max(dark[2], 5) and dark[3] > 5 * max(dark[2], 5)
+    # At 160x120 the whole head is framed, so the open mouth is a few dozen dark pixels; on
+    # /b/ there are none.
+    assert dark[2] <= 2 and dark[1] >= 20 and dark[3] >= 20, dark
 
 
 def test_index_page_embeds_every_video_and_links_only_existing_files(vcv):
@@ -170,8 +172,9 @@ def test_framing_matches_the_rendered_face(vcv):
         "fr = framing_from_sidecar(sc)\n"
         "from stimuli.face.face import load_face\n"
         "from stimuli.designs.framing import project\n"
-        "from stimuli.render.pyrender_adapter import load_view\n"
-        "lm = load_face().landmarks; view, _ = load_view('front')\n"
+        "from stimuli.render.scene import frame_camera, load_view\n"
+        "face = load_face(); lm = face.landmarks\n"
+        "view = frame_camera(load_view('front'), face.parts, lm, 160 / 120)\n"
         "row = int(project(0.5 * (lm['zygoma_l'] + lm['zygoma_r']), view, (160, 120))[0, 1])\n"
         "ap = np.array(sc['measures']['lip_aperture_mm'])\n"
         f"f = frames_at({str(vcv / 'aba.mp4')!r}, [0, int(ap.argmax())])\n"
@@ -274,7 +277,7 @@ def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
         vcv / "aba.mp4",
         vcv / "ada.mp4",
         "--equalise-target",
-        "0.05,0.9",
+        "0.15,0.35",  # both moved from the set's own (about 0.19 mean, 0.25 RMS contrast)
         "--equalise",
         "--condition",
         "eq",
@@ -284,10 +287,10 @@ def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
     assert proc.returncode == 0, proc.stderr
     for name in ("aba", "ada"):
         mean, rms = light_stats(to_linear(f, "bt709") for f in iter_frames(out / f"{name}.mp4"))
-        assert mean == pytest.approx(0.05, rel=0.03) and rms == pytest.approx(0.9, rel=0.03)
+        assert mean == pytest.approx(0.15, rel=0.03) and rms == pytest.approx(0.35, rel=0.03)
     assert {r["condition"] for r in read_csv(out / "conditions.csv")} == {"eq"}
     record = json.loads((out / "equalisation.json").read_text())
-    assert record["target_mean"] == 0.05 and record["target_mean_from"] == "given"
+    assert record["target_mean"] == 0.15 and record["target_mean_from"] == "given"
 
 
 @pytest.mark.parametrize("command", ["vcv", "degrade", "review"])

@@ -75,9 +75,10 @@ def project(points: np.ndarray, view, size: tuple[int, int]) -> np.ndarray:
 
 def framing_for(face, view_name: str, size: tuple[int, int]) -> Framing:
     """The framing of ``face`` (a :class:`stimuli.face.face.Face`) seen through a view."""
-    from stimuli.render.pyrender_adapter import load_view
+    from stimuli.render.scene import frame_camera, load_view
 
-    view, _ = load_view(view_name)
+    # The same camera the renderer frames for this face (stimuli.render.scene).
+    view = frame_camera(load_view(view_name), face.parts, face.landmarks, size[0] / size[1])
     skin = face.parts["skin"].vertices
     lm = face.landmarks
     cheek_y = 0.5 * (lm["zygoma_l"][1] + lm["zygoma_r"][1])
