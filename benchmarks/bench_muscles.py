@@ -12,8 +12,6 @@ orbicularis oris and an orbicularis oculi sphincter, and a smooth jaw weight.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import time
@@ -23,30 +21,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from machine import describe as machine  # benchmarks/machine.py
+
 from stimuli.muscles import Jaw, LinearMuscle, MuscleModel, SphincterMuscle  # noqa: E402
 
 HEAD = np.array([75.0, 100.0, 90.0])  # ellipsoid semi-axes, mm
-
-
-def machine() -> str:
-    model = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    model = model or platform.processor() or platform.machine()
-    cores = os.cpu_count()
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = cores
-    return (
-        f"{model}; {cores} logical cores ({usable} usable); {platform.system()} "
-        f"{platform.release()}; Python {platform.python_version()}; numpy {np.__version__}"
-    )
 
 
 def face(n: int) -> np.ndarray:

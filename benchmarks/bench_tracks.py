@@ -12,26 +12,14 @@ at 30 fps; docs/benchmarks.md).  Prints one table; nothing is asserted.
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import statistics
 import time
-from pathlib import Path
+
+from machine import describe as machine  # benchmarks/machine.py
 
 CONSONANTS = ["b", "k", "s", "t", "m", "f", "d", "g", "sh", "l", "th", "v", "p", "n", "z"]
 VOWELS = ["a", "i", "u", "e", "o"]
-
-
-def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
 def utterance(n_tokens: int) -> str:
