@@ -101,15 +101,6 @@ def test_events_mark_closure_release_and_peak_opening(aba):
     assert jaw[times == peaks[0]][0] == jaw[inside].max()
 
 
-@pytest.mark.parametrize("text", ["a/b/a", "a/m/u", "i/p/a/b/i", "a/k/u"])
-def test_events_match_the_stimulus_pipelines(text):
-    # The stimulus pipeline's own events_of (to be switched to this one) gives the same list.
-    from stimuli.designs.stimulus import events_of as stimulus_events
-
-    tracks = make_tracks(segments_from_input(text))
-    assert events_of(tracks) == stimulus_events(tracks)
-
-
 def test_textgrid_has_phones_and_events_tiers(tmp_path, aba):
     from praatio import textgrid
 

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from coarticulation.blending import make_tracks
+from coarticulation.events import events_of
 from coarticulation.timebase import fps_string, parse_fps
 from coarticulation.tracks import Tracks
 from stimuli.designs.luminance import Equalisation, solve_exposure
@@ -42,7 +43,6 @@ from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
 from stimuli.render.scene import load_background, load_lighting, load_view
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
-from visemes.inventory import load_inventory
 from visemes.parse import segments_from_input
 from visemes.segments import SILENCE, Segment
 from visemes.textgrid import write_textgrid
@@ -116,26 +116,6 @@ def _lead_frames(ms: float, fps: Fraction, what: str) -> int:
     if not math.isfinite(ms) or not 0 <= ms <= 60_000:
         raise LipstimError(f"{what} {ms} ms must be between 0 and 60000")
     return math.floor(Fraction(ms).limit_denominator(10**6) / 1000 * fps + Fraction(1, 2))
-
-
-def events_of(tracks: Tracks) -> list[tuple[float, str]]:
-    """Closure onset and release of each bilabial, peak opening of each vowel (seconds)."""
-    inventory = load_inventory()
-    events = []
-    jaw = tracks.channel("jaw_deg")
-    times = tracks.times
-    for seg in tracks.segments:
-        if seg.symbol in ("B", "P", "M"):
-            events += [
-                (seg.start, f"closure_onset:{seg.symbol}"),
-                (seg.end, f"release:{seg.symbol}"),
-            ]
-        elif seg.symbol != SILENCE and inventory[seg.symbol].is_vowel:
-            inside = (times >= seg.start) & (times < seg.end)
-            if inside.any():
-                k = np.flatnonzero(inside)[np.argmax(jaw[inside])]
-                events.append((float(times[k]), f"peak_opening:{seg.symbol}"))
-    return sorted(events)
 
 
 def _shift(segments: list[Segment], lead_in: float, end: float) -> list[Segment]:
