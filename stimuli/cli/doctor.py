@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
@@ -117,3 +118,17 @@ def _auto_choice(choose_backend, previous):
     else:
         os.environ["PYOPENGL_PLATFORM"] = previous
     return chosen
+
+
+def add_parsers(sub, common) -> dict:
+    """Add ``doctor`` to ``sub``; return name -> handler."""
+    sub.add_parser(
+        "doctor",
+        parents=[common],
+        help="check the installation",
+        description="Report the OpenGL backends and renderer, ffmpeg and its encoder, espeak-ng "
+        "and the key package versions, and say how to fix what is missing.",
+        epilog="example:\n  lipstim doctor\n  LIPSTIM_GL=osmesa lipstim doctor",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return {"doctor": lambda args: run_doctor(print)}

@@ -1,0 +1,171 @@
+"""Options and helpers shared by the ``lipstim`` commands: rendering and audio option groups,
+the :class:`~stimuli.designs.stimulus.Settings` they build, progress bars, the version."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT, e.g. 640x480") from None
+    return w, h
+
+
+def render_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("rendering")
+    g.add_argument(
+        "--fps", default="30", help="frame rate, exact: 25, 30, 30000/1001, 50, 60 (default 30)"
+    )
+    g.add_argument(
+        "--size", type=size_arg, default=(640, 480), help="WIDTHxHEIGHT, even (default 640x480)"
+    )
+    g.add_argument(
+        "--view", default="front", help="front, three-quarter, profile or mouth (default front)"
+    )
+    g.add_argument("--rate", type=float, default=1.0, help="speaking rate factor (default 1.0)")
+    g.add_argument(
+        "--crf", type=int, default=18, help="H.264 quality, 0..51, lower is better (default 18)"
+    )
+    g.add_argument(
+        "--gl",
+        choices=("auto", "egl", "osmesa"),
+        default=None,
+        help="OpenGL platform (default: $LIPSTIM_GL or auto)",
+    )
+    g.add_argument(
+        "--antialias",
+        choices=("ssaa2", "msaa4", "none"),
+        default="ssaa2",
+        help="ssaa2: 2x2 supersampling, byte-reproducible (default); msaa4: 4x multisampling",
+    )
+    g.add_argument(
+        "--lighting", default="studio", help="lighting preset: studio or flat (default studio)"
+    )
+    g.add_argument(
+        "--background",
+        default="grey18",
+        help="background preset: grey18, black, white, green (default grey18)",
+    )
+    g.add_argument(
+        "--exposure", type=float, default=1.0, help="linear gain on the whole image (default 1)"
+    )
+    g.add_argument(
+        "--luminance",
+        type=float,
+        default=None,
+        metavar="Y",
+        help="equalise: set the exposure so the mean relative luminance is Y (0..1, e.g. 0.15)",
+    )
+    g.add_argument("--webm", action="store_true", help="also write NAME.webm (VP9, Opus audio)")
+    g.add_argument(
+        "--frames",
+        nargs="?",
+        const="png8",
+        default=None,
+        choices=("png8", "png16", "tiff16", "exr-half", "exr-float"),
+        help="also write every frame: png8 (the default when given alone), png16, tiff16 "
+        "(sRGB), exr-half, exr-float (linear light)",
+    )
+    g.add_argument(
+        "--lead-in-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="neutral frames before the utterance (ms)",
+    )
+    g.add_argument(
+        "--lead-out-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="neutral frames after the utterance (ms)",
+    )
+
+
+def audio_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("audio")
+    g.add_argument(
+        "--audio",
+        type=Path,
+        default=None,
+        metavar="FILE.wav",
+        help="mono 16-bit WAV to mux; its t = 0 is the utterance's (after any lead-in)",
+    )
+    g.add_argument(
+        "--audio-offset-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="audio-video offset in ms: positive delays the audio, negative = audio first",
+    )
+    g.add_argument(
+        "--audio-codec", choices=("aac", "flac"), default="aac", help="MP4 audio (default aac)"
+    )
+
+
+def version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("lipstim")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def settings(args):
+    from stimuli.designs.stimulus import Settings
+
+    audio = {}
+    if getattr(args, "audio", None) is not None:
+        audio = {
+            "audio": args.audio,
+            "audio_offset_ms": args.audio_offset_ms,
+            "audio_codec": args.audio_codec,
+        }
+
+    return Settings(
+        fps=args.fps,
+        size=args.size,
+        view=args.view,
+        rate=args.rate,
+        crf=args.crf,
+        gl=args.gl,
+        antialias=args.antialias,
+        lighting=args.lighting,
+        background=args.background,
+        exposure=args.exposure,
+        luminance_target=args.luminance,
+        frames=args.frames,
+        webm=args.webm,
+        lead_in_ms=args.lead_in_ms,
+        lead_out_ms=args.lead_out_ms,
+        **audio,
+    )
+
+
+def progress(quiet: bool):
+    """A frame-progress callback drawing a tqdm bar on a terminal, else None."""
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bars = {}
+
+    def update(name, done, total):
+        bar = bars.get(name)
+        if bar is None:
+            bar = bars[name] = tqdm(
+                total=total, desc=name, unit="frame", leave=True, file=sys.stderr
+            )
+        bar.update(done - bar.n)
+
+    def close():
+        for bar in bars.values():
+            bar.close()
+
+    return update, close

@@ -1,0 +1,311 @@
+"""The speech commands: ``say`` (one utterance to video), ``demo``, ``phonemes`` (timed
+segments) and ``tracks`` (articulatory tracks, measures, plot, TextGrid)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from stimuli.cli.options import audio_options, progress, render_options, settings
+from visemes.errors import LipstimError
+
+
+def add_parsers(sub, common) -> dict:
+    """Add ``say``, ``demo``, ``phonemes`` and ``tracks`` to ``sub``; return name -> handler."""
+    p = sub.add_parser(
+        "say",
+        parents=[common],
+        help="render one utterance to video",
+        description="Render one utterance: video plus sidecar JSON, tracks CSV and TextGrid.",
+        epilog="examples:\n  lipstim say a/b/a -o out/aba.mp4\n"
+        "  lipstim say 'AA1 M AA1' --fps 30000/1001 -o out/ama.mp4\n"
+        "  lipstim say a/b/a -o out/aba.mp4 --audio aba.wav --audio-offset-ms -40 --webm\n"
+        "  lipstim say a/b/a -o out/aba.mp4 --frames exr-half --antialias msaa4",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", help="VCV shorthand (a/b/a) or ARPAbet ('AA1 B AA1')")
+    p.add_argument("-o", "--output", required=True, type=Path, help="output video, .mp4")
+    render_options(p)
+    audio_options(p)
+
+    p = sub.add_parser(
+        "demo",
+        parents=[common],
+        help="render the default a/b/a demo set",
+        description="Render the demo set /aba/ /ada/ /aga/ with the built-in face.",
+        epilog="example:\n  lipstim demo -o demo-out",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "-o", "--output", type=Path, default=Path("demo-out"), help="folder (default demo-out)"
+    )
+    p.add_argument(
+        "--consonants", default="b,d,g", help="comma-separated shorthand consonants (default b,d,g)"
+    )
+    p.add_argument("--vowels", default="a", help="comma-separated shorthand vowels (default a)")
+    render_options(p)
+
+    p = sub.add_parser(
+        "phonemes",
+        parents=[common],
+        help="print timed phonemes",
+        description="Print the timed phoneme segments of an input: VCV shorthand, ARPAbet,\n"
+        "IPA or English text (timed by the default model or by espeak-ng), a forced\n"
+        "aligner's TextGrid, or a segment list.  See docs/inputs.md.",
+        epilog=PHONEMES_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "input", nargs="?", help="a/b/a, 'AA1 B AA1', 'ˈspiːtʃ' or text (omit with --textgrid)"
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print JSON objects with symbol, start, end, word"
+    )
+    p.add_argument("--rate", type=float, default=1.0, help="speaking rate factor (default 1.0)")
+    p.add_argument("--ipa", action="store_true", help="symbols in IPA instead of ARPAbet")
+    p.add_argument(
+        "--notation",
+        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
+        default="auto",
+        help="how to read INPUT (default: auto, see docs/inputs.md)",
+    )
+    p.add_argument(
+        "--g2p",
+        choices=("cmudict", "espeak"),
+        default="cmudict",
+        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
+    )
+    p.add_argument(
+        "--timing",
+        choices=("default", "espeak"),
+        default="default",
+        help="default duration model, or espeak-ng's own timing (with audio)",
+    )
+    p.add_argument("--voice", default="en-us", help="espeak-ng voice (en-us; MBROLA: mb-us1)")
+    p.add_argument("--audio", type=Path, help="with --timing espeak: write the speech as WAV")
+    p.add_argument("--textgrid", type=Path, help="read the timing from a Praat TextGrid")
+    p.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
+    p.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
+    p.add_argument(
+        "--spn",
+        choices=("error", "silence"),
+        default=None,
+        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
+    )
+    p.add_argument("--segments", type=Path, help="read the timing from a CSV or JSON list")
+    p.add_argument(
+        "--visemes",
+        choices=("mpeg4", "preston-blair", "rhubarb"),
+        help="print visemes of this inventory instead of phonemes",
+    )
+
+    p = sub.add_parser(
+        "tracks",
+        parents=[common],
+        help="write articulatory tracks (CSV or JSON), measures and a plot",
+        description="Compute the muscle and jaw tracks of an input (context rules, then a "
+        "blending method) and write them as CSV (or JSON, by the -o suffix).  Optionally pose "
+        "the default face at every frame and write what it measures, plot the tracks over the "
+        "phonemes, and write a Praat TextGrid (phones and events tiers).",
+        epilog="examples:\n"
+        "  lipstim tracks a/b/a -o aba.tracks.csv --fps 30000/1001\n"
+        "  lipstim tracks a/k/u -o aku.csv --measures aku.measures.csv --plot aku.png\n"
+        "  lipstim tracks a/b/a -o aba.json --method cohen-massaro-1993 --rate 1.5\n"
+        "\nmethods: waters-parke (default; keyframes with Parke's cosine ease),\n"
+        "         cohen-massaro-1993 (dominance functions)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", help="VCV shorthand (a/b/a) or ARPAbet ('AA1 B AA1')")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        type=Path,
+        help="tracks file: .csv (one row per frame) or .json",
+    )
+    p.add_argument(
+        "--measures",
+        type=Path,
+        help="also pose the default face per frame and write its measures (CSV): time, "
+        "phoneme, lip_aperture_mm, lip_width_mm, lip_protrusion_mm, jaw_deg, incisor_gap_mm",
+    )
+    p.add_argument("--plot", type=Path, help="also write a PNG of the tracks over the phonemes")
+    p.add_argument("--textgrid", type=Path, help="also write a Praat TextGrid (phones, events)")
+    p.add_argument(
+        "--method",
+        default="waters-parke",
+        help="blending method: waters-parke (default) or cohen-massaro-1993",
+    )
+    p.add_argument("--rules", default="rules", help="context rule table, by name or path (.toml)")
+    p.add_argument("--fps", default="30", help="frame rate, exact: 25, 30, 30000/1001 (default 30)")
+    p.add_argument(
+        "--rate", type=float, default=1.0, help="speaking rate factor, 0.25..4 (default 1.0)"
+    )
+    return {"say": _say, "demo": _demo, "phonemes": _phonemes, "tracks": _tracks}
+
+
+def _say(args) -> int:
+    from stimuli.batch.local import run_jobs
+    from stimuli.designs.vcv import Job
+
+    update, close = progress(args.quiet)
+    try:
+        (sidecar,) = run_jobs([Job(args.input, args.output)], settings(args), on_frame=update)
+    finally:
+        close()
+    if not args.quiet:
+        stem = args.output.with_suffix("")
+        print(f"wrote {args.output} ({sidecar['frame_count']} frames at {sidecar['fps']} fps)")
+        print(f"      {stem}.json, {stem}.tracks.csv, {stem}.TextGrid")
+        files = sidecar["files"]
+        if "webm" in files:
+            print(f"      {stem}.webm")
+        if "frames" in sidecar:
+            frames = sidecar["frames"]
+            print(f"      {frames['count']} frames in {stem.parent / frames['folder']}/")
+    return 0
+
+
+def _demo(args) -> int:
+    from stimuli.batch.local import run_jobs
+    from stimuli.designs.vcv import vcv_jobs
+
+    jobs = vcv_jobs(args.consonants.split(","), args.vowels.split(","), args.output)
+    update, close = progress(args.quiet)
+    try:
+        sidecars = run_jobs(jobs, settings(args), on_frame=update)
+    finally:
+        close()
+    if not args.quiet:
+        print(f"demo set written to {args.output.resolve()}/")
+        for job, sc in zip(jobs, sidecars, strict=True):
+            print(
+                f"  {job.out.name}  {sc['frame_count']} frames, {sc['fps']} fps, "
+                f"{sc['render']['backend']} ({sc['render']['gl_renderer']})"
+            )
+    return 0
+
+
+PHONEMES_EPILOG = """\
+examples:
+  lipstim phonemes a/b/a --json                 VCV shorthand (also: aba)
+  lipstim phonemes "S P IY1 CH" --ipa           ARPAbet in, IPA out
+  lipstim phonemes "ˈspiːtʃ"                     IPA
+  lipstim phonemes "Don't read(2) 42 words."    text through CMUdict (alternative 2 of read)
+  lipstim phonemes "lipreading{L IH1 P R IY2 D IH0 NG} works"
+  lipstim phonemes "hello world" --g2p espeak --timing espeak --audio hello.wav
+  lipstim phonemes --textgrid aligned.TextGrid --tier phones --json
+  lipstim phonemes --segments timing.csv        rows: symbol,start,end[,word]
+  lipstim phonemes a/b/a --visemes rhubarb
+"""
+
+
+def _phonemes(args) -> int:
+    from visemes.parse import timed_segments
+
+    for flag, value in (
+        ("--tier", args.tier),
+        ("--word-tier", args.word_tier),
+        ("--spn", args.spn),
+    ):
+        if value is not None and args.textgrid is None:
+            raise LipstimError(f"{flag} applies to --textgrid FILE only")
+    if args.audio is not None and args.timing != "espeak":
+        raise LipstimError("--audio needs --timing espeak (the other timings make no audio)")
+    timed = timed_segments(
+        args.input,
+        rate=args.rate,
+        g2p=args.g2p,
+        notation=args.notation,
+        timing=args.timing,
+        voice=args.voice,
+        textgrid=args.textgrid,
+        tier=args.tier,
+        word_tier=args.word_tier,
+        spn=args.spn or "error",
+        segments_file=args.segments,
+    )
+    if args.audio is not None:
+        from visemes.espeak import write_wav
+
+        write_wav(args.audio, timed.audio, timed.sample_rate)
+    if args.visemes:
+        from visemes.viseme_sets import to_visemes
+
+        visemes = to_visemes(timed.segments, args.visemes)
+        if args.json:
+            print(json.dumps([v.as_dict() for v in visemes], indent=1, ensure_ascii=False))
+        else:
+            for v in visemes:
+                print(f"{v.viseme:<5} {v.start:9.6f} {v.end:9.6f}  {' '.join(v.symbols)}")
+        return 0
+    rows = []
+    for s in timed.segments:
+        row = s.as_dict()
+        if args.ipa:
+            from visemes.notation import ipa_symbol
+
+            row["symbol"] = ipa_symbol(s.symbol, s.stress)
+        rows.append(row)
+    if args.json:
+        print(json.dumps(rows, indent=1, ensure_ascii=False))
+    else:
+        for r in rows:
+            print(
+                f"{r['symbol']:<5} {r['start']:9.6f} {r['end']:9.6f}  {r.get('word', '')}".rstrip()
+            )
+    if args.audio is not None and not args.quiet:
+        print(
+            f"wrote {args.audio} ({len(timed.audio) / timed.sample_rate:.3f} s at "
+            f"{timed.sample_rate} Hz)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _tracks(args) -> int:
+    from coarticulation.blending import make_tracks
+    from stimuli.encode.files import write_atomic
+    from visemes.parse import segments_from_input
+
+    suffix = args.output.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        raise LipstimError(f"output '{args.output}' must end in .csv or .json")
+    for extra, ends in ((args.measures, ".csv"), (args.plot, ".png"), (args.textgrid, ".TextGrid")):
+        if extra is not None and extra.suffix.lower() != ends.lower():
+            raise LipstimError(f"'{extra}' must end in {ends} (e.g. out/aba{ends})")
+    tracks = make_tracks(
+        segments_from_input(args.input, rate=args.rate),
+        fps=args.fps,
+        method=args.method,
+        rules=args.rules,
+    )
+    for path in (args.output, args.measures, args.plot, args.textgrid):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+    written = [args.output]
+    write_atomic(args.output, tracks.to_csv() if suffix == ".csv" else tracks.to_json() + "\n")
+    if args.measures is not None:
+        from stimuli.face.face import load_face
+        from stimuli.face.measures import measure_tracks, measures_csv
+
+        write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face())))
+        written.append(args.measures)
+    if args.plot is not None:
+        from coarticulation.plot import plot_tracks
+
+        plot_tracks(tracks, args.plot)
+        written.append(args.plot)
+    if args.textgrid is not None:
+        from coarticulation.events import write_textgrid
+
+        write_textgrid(args.textgrid, tracks)
+        written.append(args.textgrid)
+    if not args.quiet:
+        print(
+            f"wrote {', '.join(map(str, written))} ({tracks.n_frames} frames, "
+            f"{len(tracks.channels)} channels, {tracks.method})"
+        )
+    return 0
