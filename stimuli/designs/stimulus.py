@@ -136,10 +136,23 @@ def _shift(segments: list[Segment], lead_in: float, end: float) -> list[Segment]
     return out
 
 
-def plan_timeline(text: str, s: Settings) -> Timeline:
-    """Segments, tracks and lead frames for ``text`` (no rendering)."""
+def plan_timeline(source: str | Tracks, s: Settings) -> Timeline:
+    """Segments, tracks and lead frames for ``source`` (no rendering).
+
+    ``source`` is an input text (shorthand, ARPAbet) whose tracks are computed with
+    ``s.method`` and ``s.rate``, or ready-made :class:`~coarticulation.tracks.Tracks` (a
+    continuum step, a tracks file), used as they are; their frame rate must be ``s.fps``.
+    """
     fps = parse_fps(s.fps)
-    tracks = make_tracks(segments_from_input(text, rate=s.rate), fps=fps, method=s.method)
+    if isinstance(source, Tracks):
+        if source.fps != fps:
+            raise LipstimError(
+                f"the tracks are at {fps_string(source.fps)} fps but the settings ask for "
+                f"{fps_string(fps)}; give --fps {fps_string(source.fps)} or recompute the tracks"
+            )
+        tracks = source
+    else:
+        tracks = make_tracks(segments_from_input(source, rate=s.rate), fps=fps, method=s.method)
     n_in = _lead_frames(s.lead_in_ms, fps, "lead-in")
     n_out = _lead_frames(s.lead_out_ms, fps, "lead-out")
     lead_in = float(Fraction(n_in) / fps)
@@ -245,17 +258,20 @@ def _audio(s: Settings) -> Audio | None:
 
 
 def render_stimulus(
-    text: str,
+    text: str | Tracks,
     out_path: str | Path,
     settings: Settings | None = None,
     face: Face | None = None,
     progress: Callable[[int, int], None] | None = None,
+    input_label: str | None = None,
 ) -> dict:
     """Render one stimulus and write its files; returns the sidecar dict.
 
     Parameters
     ----------
-    text : the input (``"a/b/a"`` shorthand or an ARPAbet string).
+    text : the input (``"a/b/a"`` shorthand or an ARPAbet string), or ready-made
+        :class:`~coarticulation.tracks.Tracks` at ``settings.fps`` (see :func:`plan_timeline`).
+    input_label : what the sidecar's ``input`` says (default: the text; for tracks, "tracks").
     out_path : the video path; must end in ``.mp4``.  Its folder is created.
     settings : rendering and encoding settings.
     face : an already loaded face (else ``settings.face`` is loaded).
@@ -351,7 +367,7 @@ def render_stimulus(
         encoding["frames"] = {"format": fmt.name, **colour.describe(fmt.transfer, fmt.bits)}
     sidecar = {
         "format": FORMAT,
-        "input": text,
+        "input": input_label or (text if isinstance(text, str) else "tracks"),
         "fps": fps_string(fps),
         "frame_count": timeline.frame_count,
         "duration_s": round(float(timeline.duration), 9),
