@@ -20,11 +20,16 @@ def write_textgrid(
     end: float | None = None,
 ) -> Path:
     """Write a long-format TextGrid with a ``phones`` interval tier (ARPAbet with stress) and,
-    if given, an ``events`` point tier; atomically (temporary name, then rename)."""
+    if given, an ``events`` point tier; atomically (temporary name, then rename).
+
+    Without segments (tracks rendered without phonemes) the phones tier is one unlabelled
+    interval from 0 to ``end``."""
     from praatio import textgrid
 
     path = Path(path)
-    xmax = max(end or 0.0, segments[-1].end)
+    xmax = max(end or 0.0, segments[-1].end if segments else 0.0)
+    if xmax <= 0:
+        raise LipstimError(f"TextGrid {path}: nothing to write (no segments and no end time)")
     tg = textgrid.Textgrid()
     entries = [(round(s.start, 6), round(s.end, 6), s.label) for s in segments]
     tg.addTier(textgrid.IntervalTier("phones", entries, 0.0, xmax))

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from stimuli.cli import doctor, experiment, sets, speech
+from stimuli.cli import continuum, doctor, experiment, sets, speech
 from stimuli.cli.options import version
 from visemes.errors import LipstimError
 
@@ -22,6 +22,9 @@ examples:
                                             degrade videos (blur, bandpass, mosaic, noise, ...)
   lipstim phonemes a/b/a --json             print the timed phonemes
   lipstim tracks a/b/a -o aba.tracks.csv    write the articulatory tracks only
+  lipstim render aba.tracks.csv -o aba.mp4  render a tracks file (e.g. an edited one)
+  lipstim continuum b d --steps 7 -o aba-ada
+                                            a b..d continuum in track space, with trial lists
   lipstim doctor                            check OpenGL, ffmpeg, espeak-ng and packages
 
 Input is the VCV shorthand (a/b/a, aba, a/th/a; vowels a e i o u) or ARPAbet ("AA1 B AA1").
@@ -55,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     handlers = {}
-    for module in (speech, sets, experiment, doctor):
+    for module in (speech, sets, continuum, experiment, doctor):
         handlers.update(module.add_parsers(sub, common))
     parser.set_defaults(handlers=handlers)
     return parser

@@ -123,6 +123,8 @@ def _shift(segments: list[Segment], lead_in: float, end: float) -> list[Segment]
     if absent) stretched to cover the lead-in, and to end at ``end``."""
     out = [replace(s, start=round(s.start + lead_in, 6), end=round(s.end + lead_in, 6))
            for s in segments]  # fmt: skip
+    if not out:  # tracks without phonemes (a tracks CSV) stay without
+        return out
     if lead_in > 0:
         if out[0].symbol == SILENCE:
             out[0] = replace(out[0], start=0.0)

@@ -11,6 +11,9 @@ For a folder ``DIR`` of stimuli it writes, atomically:
   (``jsPsychVideoKeyboardResponse``), each with ``stimulus: [path]`` and its ``data``, plus
   a ``preload`` trial listing every video (see ``docs/designs.md`` for the five lines of
   JavaScript that run it);
+* extra columns, after those, when a design puts them in its sidecars
+  (``design.columns``: ``[name, value]`` pairs, e.g. a continuum's ``step`` and ``alpha``): in every
+  file above and in each trial's ``data``; a stimulus without one leaves it empty;
 * ``DIR/stimuli.csv``: plain metadata, one row per stimulus (sidecar, input, view, size,
   face, blending, speaking rate, degradations, the video's sha256);
 * optionally ``DIR/lists/list_NN.csv`` and ``list_NN.json``: counterbalanced orders
@@ -28,7 +31,7 @@ import json
 import os
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +89,7 @@ class Stimulus:
     vowel: str
     condition: str
     repetition: int
+    columns: dict = field(default_factory=dict)
 
 
 def _shorthand(symbol: str) -> str | None:
@@ -146,7 +150,37 @@ def load_stimulus(sidecar_path: str | Path) -> Stimulus:
         vowel=vowel,
         condition=str(sidecar.get("condition") or design.get("condition") or DEFAULT_CONDITION),
         repetition=int(design.get("repetition", 1)),
+        columns=_design_columns(path, design),
     )
+
+
+def _design_columns(path: Path, design: dict) -> dict:
+    """A design's extra trial-list columns (``design.columns``: a list of ``[name, value]``
+    pairs, kept in order, or an object of name -> value), checked."""
+    columns = design.get("columns") or {}
+    problem = LipstimError(
+        f"{path}: key 'design.columns' must be a list of [name, value] pairs or an object"
+    )
+    if isinstance(columns, list):
+        if not all(isinstance(c, list) and len(c) == 2 and isinstance(c[0], str) for c in columns):
+            raise problem
+        columns = dict(columns)
+    if not isinstance(columns, dict):
+        raise problem
+    clash = sorted(set(columns) & set(METADATA_COLUMNS))
+    if clash:
+        raise LipstimError(
+            f"{path}: key 'design.columns' repeats the standard column(s) {', '.join(clash)}"
+        )
+    return dict(columns)
+
+
+def extra_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    """The design columns of ``stimuli``, in order of first appearance."""
+    out: dict[str, None] = {}
+    for s in stimuli:
+        out.update(dict.fromkeys(s.columns))
+    return tuple(out)
 
 
 def find_sidecars(folder: str | Path) -> list[Path]:
@@ -198,6 +232,7 @@ def condition_row(s: Stimulus, base: Path) -> dict:
         "frame_count": sc.get("frame_count", ""),
         "audio_offset_ms": _offset(sc),
         "correct_response": s.consonant,
+        **s.columns,
     }
 
 
@@ -231,6 +266,7 @@ def _choices(stimuli: Sequence[Stimulus]):
 def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
     """The jsPsych description: a preload trial and one video trial per stimulus."""
     choices = _choices(stimuli)
+    extra = extra_columns(stimuli)
     trials = []
     for s in stimuli:
         row = condition_row(s, base)
@@ -244,7 +280,8 @@ def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
             "response_allowed_while_playing": True,
             "trial_ends_after_video": False,
             "data": {k: row[k] for k in CONDITION_COLUMNS if k != "correct_response"}
-            | {"correct_response": row["correct_response"]},
+            | {"correct_response": row["correct_response"]}
+            | {k: row.get(k, "") for k in extra},
         }
         if size.get("width") and size.get("height"):
             trial["width"], trial["height"] = int(size["width"]), int(size["height"])
@@ -321,14 +358,17 @@ def write_trial_lists(
             raise LipstimError(f"{s.sidecar_path} and {seen[key]} name the same video {s.video}")
         seen[key] = s.sidecar_path
     rows = [condition_row(s, base) for s in stimuli]
+    extra = extra_columns(stimuli)
     written = {
-        "conditions": write_atomic(base / "conditions.csv", _csv(rows, CONDITION_COLUMNS)),
+        "conditions": write_atomic(
+            base / "conditions.csv", _csv(rows, (*CONDITION_COLUMNS, *extra))
+        ),
         "timeline": write_atomic(
             base / "timeline.json", json.dumps(jspsych_timeline(stimuli, base), indent=2) + "\n"
         ),
         "stimuli": write_atomic(
             base / "stimuli.csv",
-            _csv([metadata_row(s, base) for s in stimuli], METADATA_COLUMNS),
+            _csv([metadata_row(s, base) for s in stimuli], (*METADATA_COLUMNS, *extra)),
         ),
     }
     if lists:
@@ -343,7 +383,7 @@ def write_trial_lists(
             # (a .psyexp or an HTML page) sits there and picks one list
             listed = [dict(condition_row(s, base), order=j + 1) for j, s in enumerate(chosen)]
             written[name] = write_atomic(
-                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS))
+                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS, *extra))
             )
             write_atomic(
                 folder / f"{name}.json",

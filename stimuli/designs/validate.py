@@ -7,6 +7,9 @@ Per stimulus, from its sidecar (phonemes, fps, frame count, per-frame
   reached, open vowels open, lingual consonants not closing the lips, ...): for each
   matching phoneme, the smallest or largest lip aperture over the frames inside it
   against a threshold;
+* for a continuum step that is not a pure token (``continuum.pure_token`` false in its
+  sidecar: ambiguous by design) the articulatory rules are informational: a miss is a
+  warning, never a failure;
 * **integrity**: frame count = tracks rows = measures length; duration = frames / fps; the
   phonemes tile [0, duration]; each output's sha256 matches the sidecar.
 
@@ -275,6 +278,10 @@ def validate_stimulus(sidecar_path: str | Path, rules: Rules | None = None) -> d
                         "detail": "not checked: the sidecar has no measures.lip_aperture_mm",
                     }
                 )
+    informational = _informational(sidecar)
+    if informational:
+        for c in checks:
+            c["severity"] = "warning"
     checks += _integrity(sidecar, path.parent, tracks.n_frames if tracks is not None else None)
     status = "pass"
     for c in checks:
@@ -289,8 +296,16 @@ def validate_stimulus(sidecar_path: str | Path, rules: Rules | None = None) -> d
         "input": sidecar.get("input", ""),
         "condition": sidecar.get("condition", ""),
         "status": status,
+        "articulatory_rules": "informational" if informational else "required",
         "checks": checks,
     }
+
+
+def _informational(sidecar: dict) -> bool:
+    """True for a continuum step that is not a pure token (an interpolated or swept one):
+    its articulation is ambiguous by design, so the articulatory rules only warn."""
+    record = sidecar.get("continuum")
+    return isinstance(record, dict) and record.get("pure_token") is False
 
 
 def _line(c: dict) -> str:
@@ -319,7 +334,12 @@ def report_text(report: dict) -> str:
         "",
     ]
     for st in report["stimuli"]:
-        lines.append(f"{st['stimulus']}  {st['status'].upper()}  ({st['input']})")
+        note = (
+            "  [continuum step: articulatory rules are informational]"
+            if st.get("articulatory_rules") == "informational"
+            else ""
+        )
+        lines.append(f"{st['stimulus']}  {st['status'].upper()}  ({st['input']}){note}")
         articulatory = [c for c in st["checks"] if "phoneme" in c]
         integrity = [c for c in st["checks"] if "phoneme" not in c]
         lines += [_line(c) for c in articulatory]
