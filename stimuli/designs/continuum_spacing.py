@@ -40,10 +40,10 @@ def metrics() -> dict[str, tuple[Callable, str, str]]:
     from stimuli.face import measures as m
 
     return {
-        "aperture": (m.lip_aperture_mm, "mm", "lip aperture: inner-lip gap at the midline"),
-        "width": (m.lip_width_mm, "mm", "lip width: corner to corner"),
-        "protrusion": (m.lip_protrusion_mm, "mm", "lip protrusion: forward lip displacement"),
-        "jaw": (m.jaw_deg, "deg", "jaw angle: the rotation of the lower teeth"),
+        "aperture": (m.lip_aperture_mm, "mm", "lip aperture (inner-lip gap at the midline)"),
+        "width": (m.lip_width_mm, "mm", "lip width (corner to corner)"),
+        "protrusion": (m.lip_protrusion_mm, "mm", "lip protrusion (forward lip displacement)"),
+        "jaw": (m.jaw_deg, "deg", "jaw angle (rotation of the lower teeth)"),
     }
 
 
@@ -96,15 +96,15 @@ def _equal(metric: str) -> Callable[[int, PoseAt, object], Spacing]:
         span = values[-1] - values[0]
         if abs(span) < MIN_RANGE:
             raise LipstimError(
-                f"--spacing {metric}: the {what} is {values[0]:.3f} {unit} at both endpoints; "
-                f"choose another metric or --spacing linear"
+                f"--spacing {metric}: the {what} at the release is {values[0]:.3f} {unit} at "
+                "both endpoints; choose another metric or --spacing linear"
             )
         steps = np.diff(values) * np.sign(span)
         if np.any(steps <= 0):
             i = int(np.flatnonzero(steps <= 0)[0])
             raise LipstimError(
-                f"--spacing {metric}: the {what} is not strictly monotone between the endpoints "
-                f"({values[i]:.4f} {unit} at position {grid[i]:.2f}, {values[i + 1]:.4f} at "
+                f"--spacing {metric}: the {what} at the release is not strictly monotone "
+                f"between the endpoints ({values[i]:.4f} {unit} at position {grid[i]:.2f}, {values[i + 1]:.4f} at "
                 f"{grid[i + 1]:.2f}); choose another metric or --spacing linear"
             )
         positions = [0.0]

@@ -69,7 +69,7 @@ def read_tracks_file(path: str | Path, fps: str | Fraction | None = None, face=N
             n = int(bad[0])
             where = f"line {n + 2}, column '{name}'" if suffix == ".csv" else f"key 'values[{n}]'"
             raise LipstimError(
-                f"{path}, {where}: {values[n]!r} is outside {name}'s range {ch.lo:g} to "
+                f"{path}, {where}: {float(values[n])!r} is outside {name}'s range {ch.lo:g} to "
                 f"{ch.hi:g} {ch.unit}"
             )
     return tracks

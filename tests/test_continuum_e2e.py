@@ -1,0 +1,253 @@
+"""``lipstim continuum`` and ``lipstim render`` end to end: the real command, renderer, ffmpeg
+and PyAV probes, at 64x48 so the renders stay fast."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from conftest import decode_luma, probe, run_lipstim
+
+pytestmark = pytest.mark.slow
+
+SMALL = ("--size", "64x48")
+SET_FILES = {
+    "conditions.csv",
+    "timeline.json",
+    "stimuli.csv",
+    "index.html",
+    "validation.json",
+    "validation.txt",
+    "continuum.json",
+}
+STEP_SUFFIXES = (".mp4", ".json", ".tracks.csv", ".TextGrid")
+
+
+def sha(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def one_d(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("continuum") / "aba-ada"
+    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "3", *SMALL,
+                       "--lists", "3", "-o", folder)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return folder, proc
+
+
+def test_continuum_writes_every_step_and_the_set_files(one_d):
+    folder, proc = one_d
+    names = ["aba-ada_s1", "aba-ada_s2", "aba-ada_s3"]
+    expected = {n + suffix for n in names for suffix in STEP_SUFFIXES} | SET_FILES
+    top = {p.name for p in folder.iterdir() if p.is_file()}
+    assert top == expected
+    assert sorted(p.name for p in (folder / "lists").iterdir()) == [
+        "list_01.csv", "list_01.json", "list_02.csv", "list_02.json", "list_03.csv",
+        "list_03.json", "lists.json",
+    ]  # fmt: skip
+    for n in names:
+        sidecar = json.loads((folder / f"{n}.json").read_text())
+        p = probe(folder / f"{n}.mp4")
+        assert p["decoded_frames"] == sidecar["frame_count"] == 35  # 1.14 s at 30 fps
+        assert p["r_frame_rate"] == Fraction(30) and (p["width"], p["height"]) == (64, 48)
+        tracks_rows = (folder / f"{n}.tracks.csv").read_text().splitlines()
+        assert len(tracks_rows) == 36  # header + one row per frame
+        for name, digest in sidecar["sha256"].items():
+            assert sha(folder / name) == digest
+    assert "3 stimuli" in proc.stdout and "0 fail" in proc.stdout
+
+
+def test_endpoints_are_byte_for_byte_lipstim_tracks(one_d, tmp_path):
+    folder, _ = one_d
+    for token, step in (("a/b/a", "aba-ada_s1"), ("a/d/a", "aba-ada_s3")):
+        out = tmp_path / f"{step}.csv"
+        proc = run_lipstim("tracks", token, "-o", out)
+        assert proc.returncode == 0, proc.stderr
+        assert (folder / f"{step}.tracks.csv").read_bytes() == out.read_bytes()
+    # and the middle step is something else: between them
+    mid = np.loadtxt(folder / "aba-ada_s2.tracks.csv", delimiter=",", skiprows=1)
+    ends = [np.loadtxt(folder / f"aba-ada_s{k}.tracks.csv", delimiter=",", skiprows=1) for k in (1, 3)]  # fmt: skip
+    assert np.allclose(mid, 0.5 * ends[0] + 0.5 * ends[1], atol=1e-12)  # equal durations
+    assert not np.allclose(mid, ends[0])
+
+
+def test_sidecars_record_the_continuum(one_d):
+    folder, _ = one_d
+    records = [json.loads((folder / f"aba-ada_s{k}.json").read_text()) for k in (1, 2, 3)]
+    assert [r["continuum"]["alpha"] for r in records] == [0.0, 0.5, 1.0]
+    assert [r["continuum"]["pure_token"] for r in records] == [True, False, True]
+    assert [r["continuum"]["index"] for r in records] == [{"s": 1}, {"s": 2}, {"s": 3}]
+    assert records[1]["continuum"]["first"] == {"consonant": "B", "input": "a/b/a"}
+    # the labels: /b/ below alpha 0.5, /d/ from 0.5 on (TextGrid and sidecar)
+    assert [r["phonemes"][2]["symbol"] for r in records] == ["B", "D", "D"]
+    assert "D" in (folder / "aba-ada_s2.TextGrid").read_text()
+    aperture = [r["continuum"]["at_release"]["lip_aperture_mm"] for r in records]
+    assert aperture[0] < 0.5 < aperture[1] < aperture[2]  # closed /b/, open /d/
+    summary = json.loads((folder / "continuum.json").read_text())
+    assert [s["video"] for s in summary["steps"]] == [f"aba-ada_s{k}.mp4" for k in (1, 2, 3)]
+    assert summary["axes"][0]["values"] == [0.0, 0.5, 1.0]
+
+
+def test_trial_lists_parse_and_reference_existing_files(one_d):
+    folder, _ = one_d
+    with open(folder / "conditions.csv", newline="") as f:
+        conditions = list(csv.DictReader(f))
+    assert [r["stimulus"] for r in conditions] == [f"aba-ada_s{k}.mp4" for k in (1, 2, 3)]
+    assert [r["step"] for r in conditions] == ["1", "2", "3"]
+    assert [float(r["alpha"]) for r in conditions] == [0.0, 0.5, 1.0]
+    assert {r["continuum"] for r in conditions} == {"aba-ada"}
+    assert [r["consonant"] for r in conditions] == ["b", "d", "d"]
+    for r in conditions:
+        assert (folder / r["stimulus"]).is_file()
+        assert int(r["frame_count"]) == probe(folder / r["stimulus"])["decoded_frames"]
+    timeline = json.loads((folder / "timeline.json").read_text())
+    trials = timeline["timeline"]
+    assert [t["data"]["alpha"] for t in trials] == [0.0, 0.5, 1.0]
+    assert all((folder / t["stimulus"][0]).is_file() for t in trials)
+    assert sorted(timeline["preload"]["video"]) == [r["stimulus"] for r in conditions]
+    with open(folder / "stimuli.csv", newline="") as f:
+        meta = list(csv.DictReader(f))
+    assert all((folder / r["sidecar"]).is_file() for r in meta)
+    assert [r["video_sha256"] for r in meta] == [sha(folder / r["stimulus"]) for r in meta]
+    with open(folder / "lists" / "list_02.csv", newline="") as f:
+        listed = list(csv.DictReader(f))
+    assert sorted(r["stimulus"] for r in listed) == [r["stimulus"] for r in conditions]
+    assert all((folder / r["stimulus"]).is_file() and r["step"] for r in listed)
+    report = json.loads((folder / "validation.json").read_text())
+    assert report["summary"] == {"stimuli": 3, "pass": 3, "warning": 0, "fail": 0}
+    modes = [s["articulatory_rules"] for s in report["stimuli"]]
+    assert modes == ["required", "informational", "required"]
+
+
+def test_two_dimensional_grid_end_to_end(tmp_path):
+    folder = tmp_path / "grid"
+    proc = run_lipstim("continuum", "b", "d", "--sweep", "lip_rounding=0:1", "--steps", "2x2",
+                       *SMALL, "-q", "-o", folder)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == ""  # --quiet
+    names = ["aba-ada_s1_w1", "aba-ada_s1_w2", "aba-ada_s2_w1", "aba-ada_s2_w2"]
+    files = {p.name for p in folder.iterdir() if p.is_file()}
+    assert files == {n + s for n in names for s in STEP_SUFFIXES} | SET_FILES
+    with open(folder / "conditions.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["step"], r["sweep_step"], r["sweep_value"]) for r in rows] == [
+        ("1", "1", "0.0"), ("1", "2", "1.0"), ("2", "1", "0.0"), ("2", "2", "1.0"),
+    ]  # fmt: skip
+    assert {r["sweep"] for r in rows} == {"lip_rounding"}
+    for n in names:
+        assert probe(folder / f"{n}.mp4")["decoded_frames"] == 35
+    # rounding shows in the pictures: the rounded /b/ differs from the plain one
+    plain, rounded = (decode_luma(folder / f"aba-ada_s1_w{k}.mp4") for k in (1, 2))
+    assert any(not np.array_equal(a, b) for a, b in zip(plain, rounded, strict=True))
+
+
+def test_bad_continuum_arguments_exit_1_with_one_line(tmp_path):
+    for args, message in (
+        (("b", "q"), "second consonant 'q' is not a consonant"),
+        (("b", "d", "--spacing", "equal"), "unknown --spacing 'equal'; valid: linear, aperture"),
+        (("b", "--sweep", "roundness=0:1"), "no channel or dimension 'roundness'; valid:"),
+    ):
+        proc = run_lipstim("continuum", *args, "-o", tmp_path / "x")
+        assert proc.returncode == 1
+        assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr
+        assert proc.stderr.count("\n") == 1
+        assert not (tmp_path / "x").exists()
+
+
+@pytest.fixture(scope="module")
+def round_trip(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("render")
+    assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.csv").returncode == 0
+    assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.json").returncode == 0
+    runs = {
+        "say": ("say", "a/b/a", "-o", folder / "say.mp4", *SMALL),
+        "csv": ("render", folder / "x.csv", "-o", folder / "csv.mp4", *SMALL),
+        "json": ("render", folder / "x.json", "-o", folder / "json.mp4", *SMALL),
+        "phon": (
+            "render",
+            folder / "x.csv",
+            "--phonemes",
+            "a/b/a",
+            "-o",
+            folder / "phon.mp4",
+            *SMALL,
+        ),  # fmt: skip
+    }
+    for args in runs.values():
+        proc = run_lipstim(*args)
+        assert proc.returncode == 0, proc.stderr
+    return folder
+
+
+def test_render_of_lipstim_tracks_gives_the_frames_of_lipstim_say(round_trip):
+    folder = round_trip
+    say = decode_luma(folder / "say.mp4")
+    assert len(say) == 35
+    for name in ("csv", "json", "phon"):
+        frames = decode_luma(folder / f"{name}.mp4")
+        assert len(frames) == len(say)
+        assert all(np.array_equal(a, b) for a, b in zip(frames, say, strict=True)), name
+        assert sha(folder / f"{name}.mp4") == sha(folder / "say.mp4")  # same bytes, too
+        assert sha(folder / f"{name}.tracks.csv") == sha(folder / "x.csv")
+    # with phonemes (the JSON's own, or --phonemes) the TextGrid is say's; a bare CSV's
+    # phones tier is one unlabelled interval
+    for name in ("json", "phon"):
+        assert (folder / f"{name}.TextGrid").read_text() == (folder / "say.TextGrid").read_text()
+    bare = (folder / "csv.TextGrid").read_text()
+    assert 'text = ""' in bare and "AA1" not in bare
+    sidecar = json.loads((folder / "csv.json").read_text())
+    assert sidecar["tracks_source"]["sha256"] == sha(folder / "x.csv")
+    assert sidecar["tracks_source"]["phonemes"] is None and sidecar["phonemes"] == []
+    phon = json.loads((folder / "phon.json").read_text())
+    assert [p["symbol"] for p in phon["phonemes"]] == ["sil", "AA1", "B", "AA1", "sil"]
+    assert {e["label"] for e in phon["events"]} >= {"closure_onset:B", "release:B"}
+
+
+def _edit(src, dst, row: int, column: str, value: str):
+    lines = src.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[row].split(",")
+    cells[header.index(column)] = value
+    lines[row] = ",".join(cells)
+    dst.write_text("\n".join(lines) + "\n")
+
+
+def test_render_refuses_bad_tracks_files_with_file_line_column(round_trip, tmp_path):
+    src = round_trip / "x.csv"
+    cases = []
+    for value, message in (
+        ("x", "line 4, column 'jaw_deg': 'x' is not a number"),
+        ("nan", "line 4, column 'jaw_deg': value is nan; tracks must be finite"),
+        ("45", "line 4, column 'jaw_deg': 45.0 is outside jaw_deg's range -2 to 30 deg"),
+    ):
+        bad = tmp_path / f"bad_{value}.csv"
+        _edit(src, bad, 3, "jaw_deg", value)
+        cases.append(((bad,), f"{bad}, {message}"))
+    renamed = tmp_path / "renamed.csv"
+    renamed.write_text(src.read_text().replace("risorius_l", "buccinator", 1))
+    cases.append(((renamed,), "column 'buccinator': not a channel lipstim knows; valid: jaw_deg"))
+    short = tmp_path / "short.csv"
+    short.write_text("\n".join(src.read_text().splitlines()[:11]) + "\n")  # 10 frames
+    cases.append(((short, "--phonemes", "a/b/a"), "phonemes run to 1.14 s but the tracks end"))
+    cases.append(((src, "--fps", "25"), "is not frame"))
+    cases.append(((tmp_path / "none.csv",), "no tracks file"))
+    for args, message in cases:
+        out = tmp_path / "out.mp4"
+        proc = run_lipstim("render", *args, "-o", out, *SMALL)
+        assert proc.returncode == 1, (args, proc.stderr)
+        assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr, proc.stderr
+        assert proc.stderr.count("\n") == 1
+        assert list(tmp_path.glob("out*")) == [] and list(tmp_path.glob(".out*")) == []
+
+
+def test_help_of_both_commands_has_examples():
+    for cmd in ("continuum", "render"):
+        proc = run_lipstim(cmd, "--help")
+        assert proc.returncode == 0 and "examples:" in proc.stdout
+    assert "lipstim continuum b d --steps 7" in run_lipstim("--help").stdout
