@@ -36,6 +36,8 @@ def rows(text: str) -> list[list[float]]:
         ("b", "d", "a_a", ("a/b/a", "a/d/a"), "30"),
         # different durations and frame counts (69 and 70 frames at 60 fps), ARPAbet names
         ("B", "TH", "i_u", ("i/b/u", "i/th/u"), "60"),
+        # a vowel without shorthand letters: the tokens are ARPAbet
+        ("b", "D", "AE_IY", ("AE1 B IY1", "AE1 D IY1"), "30"),
     ],
 )
 def test_endpoints_are_the_pure_tokens_of_lipstim_tracks(
@@ -186,6 +188,8 @@ def test_two_dimensional_grid_names_and_values(tmp_path):
     st = plan.steps[names.index("aba-ada_s2_w3")]
     assert st.alpha == 0.25 and [(sw.name, v) for sw, v in st.sweeps] == [("jaw_deg", 12.0)]
     assert all(p.out == tmp_path / f"{p.name}.mp4" for p in plan.steps)
+    arpabet = plan_continuum("b", "D", tmp_path, Settings(), context="AE_IY", steps=2)
+    assert [s.name for s in arpabet.steps] == ["ae-b-i-ae-d-i_s1", "ae-b-i-ae-d-i_s2"]
     many = plan_continuum("b", "d", tmp_path, Settings(), steps=11)
     assert [s.name for s in many.steps][:2] == ["aba-ada_s01", "aba-ada_s02"]
     assert many.steps[-1].name == "aba-ada_s11"

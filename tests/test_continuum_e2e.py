@@ -35,15 +35,19 @@ def sha(path) -> str:
 @pytest.fixture(scope="module")
 def one_d(tmp_path_factory):
     folder = tmp_path_factory.mktemp("continuum") / "aba-ada"
-    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "3", *SMALL,
+    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
                        "--lists", "3", "-o", folder)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return folder, proc
 
 
+NAMES = ["aba-ada_s1", "aba-ada_s2", "aba-ada_s3", "aba-ada_s4"]
+ALPHAS = [0.0, 1 / 3, 2 / 3, 1.0]
+
+
 def test_continuum_writes_every_step_and_the_set_files(one_d):
     folder, proc = one_d
-    names = ["aba-ada_s1", "aba-ada_s2", "aba-ada_s3"]
+    names = NAMES
     expected = {n + suffix for n in names for suffix in STEP_SUFFIXES} | SET_FILES
     top = {p.name for p in folder.iterdir() if p.is_file()}
     assert top == expected
@@ -60,55 +64,70 @@ def test_continuum_writes_every_step_and_the_set_files(one_d):
         assert len(tracks_rows) == 36  # header + one row per frame
         for name, digest in sidecar["sha256"].items():
             assert sha(folder / name) == digest
-    assert "3 stimuli" in proc.stdout and "0 fail" in proc.stdout
+    assert "4 stimuli" in proc.stdout and "0 fail" in proc.stdout
+
+
+def test_the_same_arguments_give_the_same_bytes(one_d, tmp_path):
+    folder, _ = one_d
+    again = tmp_path / "again"
+    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
+                       "--lists", "3", "-q", "-o", again)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert len(files) > 30
+    for rel in files:
+        assert (folder / rel).read_bytes() == (again / rel).read_bytes(), rel
 
 
 def test_endpoints_are_byte_for_byte_lipstim_tracks(one_d, tmp_path):
     folder, _ = one_d
-    for token, step in (("a/b/a", "aba-ada_s1"), ("a/d/a", "aba-ada_s3")):
+    for token, step in (("a/b/a", "aba-ada_s1"), ("a/d/a", "aba-ada_s4")):
         out = tmp_path / f"{step}.csv"
         proc = run_lipstim("tracks", token, "-o", out)
         assert proc.returncode == 0, proc.stderr
         assert (folder / f"{step}.tracks.csv").read_bytes() == out.read_bytes()
-    # and the middle step is something else: between them
+    # and step 2 is something else: a third of the way (equal durations: no warp needed)
     mid = np.loadtxt(folder / "aba-ada_s2.tracks.csv", delimiter=",", skiprows=1)
-    ends = [np.loadtxt(folder / f"aba-ada_s{k}.tracks.csv", delimiter=",", skiprows=1) for k in (1, 3)]  # fmt: skip
-    assert np.allclose(mid, 0.5 * ends[0] + 0.5 * ends[1], atol=1e-12)  # equal durations
+    ends = [np.loadtxt(folder / f"aba-ada_s{k}.tracks.csv", delimiter=",", skiprows=1) for k in (1, 4)]  # fmt: skip
+    assert np.allclose(mid, 2 / 3 * ends[0] + 1 / 3 * ends[1], atol=1e-12)
     assert not np.allclose(mid, ends[0])
 
 
 def test_sidecars_record_the_continuum(one_d):
     folder, _ = one_d
-    records = [json.loads((folder / f"aba-ada_s{k}.json").read_text()) for k in (1, 2, 3)]
-    assert [r["continuum"]["alpha"] for r in records] == [0.0, 0.5, 1.0]
-    assert [r["continuum"]["pure_token"] for r in records] == [True, False, True]
-    assert [r["continuum"]["index"] for r in records] == [{"s": 1}, {"s": 2}, {"s": 3}]
+    records = [json.loads((folder / f"{n}.json").read_text()) for n in NAMES]
+    assert [r["continuum"]["alpha"] for r in records] == ALPHAS
+    assert [r["continuum"]["pure_token"] for r in records] == [True, False, False, True]
+    assert [r["continuum"]["index"] for r in records] == [{"s": k} for k in (1, 2, 3, 4)]
     assert records[1]["continuum"]["first"] == {"consonant": "B", "input": "a/b/a"}
     # the labels: /b/ below alpha 0.5, /d/ from 0.5 on (TextGrid and sidecar)
-    assert [r["phonemes"][2]["symbol"] for r in records] == ["B", "D", "D"]
-    assert "D" in (folder / "aba-ada_s2.TextGrid").read_text()
+    assert [r["phonemes"][2]["symbol"] for r in records] == ["B", "B", "D", "D"]
+    assert '"D"' in (folder / "aba-ada_s3.TextGrid").read_text()
+    assert '"D"' not in (folder / "aba-ada_s2.TextGrid").read_text()
     aperture = [r["continuum"]["at_release"]["lip_aperture_mm"] for r in records]
-    assert aperture[0] < 0.5 < aperture[1] < aperture[2]  # closed /b/, open /d/
+    assert aperture[0] < 0.5 < aperture[1] < aperture[2] < aperture[3]  # closed /b/, open /d/
     summary = json.loads((folder / "continuum.json").read_text())
-    assert [s["video"] for s in summary["steps"]] == [f"aba-ada_s{k}.mp4" for k in (1, 2, 3)]
-    assert summary["axes"][0]["values"] == [0.0, 0.5, 1.0]
+    assert [s["video"] for s in summary["steps"]] == [f"{n}.mp4" for n in NAMES]
+    assert summary["axes"][0]["values"] == ALPHAS
 
 
 def test_trial_lists_parse_and_reference_existing_files(one_d):
     folder, _ = one_d
     with open(folder / "conditions.csv", newline="") as f:
         conditions = list(csv.DictReader(f))
-    assert [r["stimulus"] for r in conditions] == [f"aba-ada_s{k}.mp4" for k in (1, 2, 3)]
-    assert [r["step"] for r in conditions] == ["1", "2", "3"]
-    assert [float(r["alpha"]) for r in conditions] == [0.0, 0.5, 1.0]
+    assert [r["stimulus"] for r in conditions] == [f"{n}.mp4" for n in NAMES]
+    assert [r["step"] for r in conditions] == ["1", "2", "3", "4"]
+    assert [float(r["alpha"]) for r in conditions] == ALPHAS
     assert {r["continuum"] for r in conditions} == {"aba-ada"}
-    assert [r["consonant"] for r in conditions] == ["b", "d", "d"]
+    assert [r["consonant"] for r in conditions] == ["b", "b", "d", "d"]
     for r in conditions:
         assert (folder / r["stimulus"]).is_file()
         assert int(r["frame_count"]) == probe(folder / r["stimulus"])["decoded_frames"]
     timeline = json.loads((folder / "timeline.json").read_text())
     trials = timeline["timeline"]
-    assert [t["data"]["alpha"] for t in trials] == [0.0, 0.5, 1.0]
+    assert [t["data"]["alpha"] for t in trials] == ALPHAS
+    assert timeline["timeline"][0]["choices"] == ["b", "d"]
     assert all((folder / t["stimulus"][0]).is_file() for t in trials)
     assert sorted(timeline["preload"]["video"]) == [r["stimulus"] for r in conditions]
     with open(folder / "stimuli.csv", newline="") as f:
@@ -119,10 +138,17 @@ def test_trial_lists_parse_and_reference_existing_files(one_d):
         listed = list(csv.DictReader(f))
     assert sorted(r["stimulus"] for r in listed) == [r["stimulus"] for r in conditions]
     assert all((folder / r["stimulus"]).is_file() and r["step"] for r in listed)
+    # Step 2 (alpha 1/3, labelled /b/) does not close the lips: a warning, not a failure,
+    # because an interior step is ambiguous by design; the endpoints are checked as usual.
     report = json.loads((folder / "validation.json").read_text())
-    assert report["summary"] == {"stimuli": 3, "pass": 3, "warning": 0, "fail": 0}
+    assert report["summary"] == {"stimuli": 4, "pass": 3, "warning": 1, "fail": 0}
     modes = [s["articulatory_rules"] for s in report["stimuli"]]
-    assert modes == ["required", "informational", "required"]
+    assert modes == ["required", "informational", "informational", "required"]
+    (closure,) = [c for c in report["stimuli"][1]["checks"] if c["rule"] == "bilabial_closure"]
+    assert closure["passed"] is False and closure["severity"] == "warning"
+    assert closure["value"] > 0.5
+    (endpoint,) = [c for c in report["stimuli"][0]["checks"] if c["rule"] == "bilabial_closure"]
+    assert endpoint["passed"] is True and endpoint["severity"] == "fail"
 
 
 def test_two_dimensional_grid_end_to_end(tmp_path):
