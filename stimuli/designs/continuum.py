@@ -315,11 +315,7 @@ def step_tracks(plan: Continuum, step: Step) -> Tracks:
 def _at_release(plan: Continuum, step: Step, face) -> tuple[float, dict]:
     t, values = _release(plan.first_tracks, plan.pair, step.alpha, step.sweeps)
     posed = face.pose(values)
-    measured = {}
-    for name, (func, unit, _) in metrics().items():
-        key = {"aperture": "lip_aperture", "width": "lip_width", "protrusion": "lip_protrusion"}
-        measured[f"{key.get(name, name)}_{unit}"] = round(float(func(face, posed)), 6)
-    return t, measured
+    return t, {m.key: round(float(m.measure(face, posed)), 6) for m in metrics().values()}
 
 
 def _labels_from(step: Step) -> str:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,15 +36,35 @@ TOLERANCE = 1e-10
 PoseAt = Callable[[float], Mapping[str, float]]
 
 
-def metrics() -> dict[str, tuple[Callable, str, str]]:
-    """Metric name -> (measure(face, posed) -> float, unit, description)."""
+class Metric(NamedTuple):
+    """A measure of the posed face: ``measure(face, posed) -> float`` in ``unit``; ``key``
+    names it in sidecars (``lip_aperture_mm``)."""
+
+    measure: Callable
+    unit: str
+    description: str
+    key: str
+
+
+def metrics() -> dict[str, Metric]:
+    """Metric name -> :class:`Metric`."""
     from stimuli.face import measures as m
 
     return {
-        "aperture": (m.lip_aperture_mm, "mm", "lip aperture (inner-lip gap at the midline)"),
-        "width": (m.lip_width_mm, "mm", "lip width (corner to corner)"),
-        "protrusion": (m.lip_protrusion_mm, "mm", "lip protrusion (forward lip displacement)"),
-        "jaw": (m.jaw_deg, "deg", "jaw angle (rotation of the lower teeth)"),
+        "aperture": Metric(
+            m.lip_aperture_mm,
+            "mm",
+            "lip aperture (inner-lip gap at the midline)",
+            "lip_aperture_mm",
+        ),
+        "width": Metric(m.lip_width_mm, "mm", "lip width (corner to corner)", "lip_width_mm"),
+        "protrusion": Metric(
+            m.lip_protrusion_mm,
+            "mm",
+            "lip protrusion (forward lip displacement)",
+            "lip_protrusion_mm",
+        ),  # fmt: skip
+        "jaw": Metric(m.jaw_deg, "deg", "jaw angle (rotation of the lower teeth)", "jaw_deg"),
     }
 
 
@@ -86,7 +107,7 @@ def linear(n: int, pose_at: PoseAt | None = None, face=None) -> Spacing:
 
 def _equal(metric: str) -> Callable[[int, PoseAt, object], Spacing]:
     def space(n: int, pose_at: PoseAt, face) -> Spacing:
-        func, unit, what = metrics()[metric]
+        func, unit, what, _ = metrics()[metric]
 
         def m(p: float) -> float:
             return float(func(face, face.pose(pose_at(p))))
