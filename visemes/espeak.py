@@ -180,7 +180,7 @@ def mbrola_voice_paths(voice: str) -> tuple[str | None, list[Path]]:
     return shutil.which("mbrola"), sorted(paths, key=lambda p: not p.is_file())
 
 
-def _check_mbrola(voice: str) -> None:
+def check_mbrola(voice: str) -> None:
     """A clear error when an MBROLA voice is asked for but MBROLA or the voice is missing."""
     program, paths = mbrola_voice_paths(voice)
     have_voice = paths[0].is_file()
@@ -199,7 +199,7 @@ def _check_mbrola(voice: str) -> None:
 
 def _select_voice(engine: _Engine, voice: str) -> None:
     if voice.split("/")[-1].startswith("mb-"):
-        _check_mbrola(voice)
+        check_mbrola(voice)
     if engine.lib.espeak_SetVoiceByName(voice.encode()) != 0:
         raise LipstimError(
             f"espeak-ng has no voice '{voice}'; list the English ones with "
@@ -298,7 +298,7 @@ def synthesize(
         raise LipstimError("nothing to say: the input has no phonemes")
     text = espeak_input(phones)
     if voice.split("/")[-1].startswith("mb-"):
-        _check_mbrola(voice)
+        check_mbrola(voice)
     pcm, events, sample_rate = _synthesize_in_fresh_process(text, wpm, voice)
     audio = np.frombuffer(pcm, dtype="<i2").astype(np.int16)
     if len(audio) == 0:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from stimuli.cli import doctor, experiment, sets, speech
+from stimuli.cli import audiovisual, doctor, experiment, sets, speech
 from stimuli.cli.options import version
 from visemes.errors import LipstimError
 
@@ -18,6 +18,10 @@ examples:
   lipstim demo -o demo-out                  render the demo set: aba, ada, aga
   lipstim vcv --consonants b,d,g --vowels a,i,u -o set
                                             a VCV set with trial lists, review pages, validation
+  lipstim vcv --consonants b,d,g --vowels a --audio espeak -o spoken
+                                            the same, each token timed by its espeak-ng speech
+  lipstim mcgurk --visual g --audio b --offsets-ms -100,0,100 -o mcgurk
+                                            visual /aga/ with audio /aba/ at three offsets
   lipstim degrade set/*.mp4 --apply blur:sigma=3 -o blurred
                                             degrade videos (blur, bandpass, mosaic, noise, ...)
   lipstim phonemes a/b/a --json             print the timed phonemes
@@ -55,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     handlers = {}
-    for module in (speech, sets, experiment, doctor):
+    for module in (speech, sets, audiovisual, experiment, doctor):
         handlers.update(module.add_parsers(sub, common))
     parser.set_defaults(handlers=handlers)
     return parser

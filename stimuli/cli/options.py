@@ -108,6 +108,40 @@ def audio_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def speech_source_options(p: argparse.ArgumentParser, flag: str, dest: str, choices, default):
+    """The speech-audio source options of the set commands: ``flag`` (``--audio`` for vcv,
+    ``--source`` for mcgurk) with ``choices``, ``--voice``, ``--recordings DIR`` and
+    ``--audio-codec``."""
+    g = p.add_argument_group("speech audio")
+    g.add_argument(
+        flag,
+        dest=dest,
+        choices=choices,
+        default=default,
+        help="where the speech comes from: espeak (espeak-ng), mbrola (an MBROLA voice "
+        "through espeak-ng; opt-in install), recording (--recordings DIR)"
+        + (", or none (silent video)" if "none" in choices else "")
+        + f" (default {default})",
+    )
+    g.add_argument(
+        "--voice", default=None, help="espeak-ng voice (espeak: en-us; mbrola: mb-us1, mb-us2 ...)"
+    )
+    g.add_argument(
+        "--recordings",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="with recording: a folder of TOKEN.wav (mono 16-bit) + TOKEN.TextGrid, e.g. "
+        "aba.wav, aba.TextGrid",
+    )
+    g.add_argument(
+        "--audio-codec",
+        choices=("aac", "flac"),
+        default="aac",
+        help="MP4 audio (default aac; flac is lossless)",
+    )
+
+
 def version() -> str:
     from importlib import metadata
 
@@ -121,12 +155,11 @@ def settings(args):
     from stimuli.designs.stimulus import Settings
 
     audio = {}
+    for key in ("audio_codec", "audio_offset_ms"):
+        if getattr(args, key, None) is not None:
+            audio[key] = getattr(args, key)
     if getattr(args, "audio", None) is not None:
-        audio = {
-            "audio": args.audio,
-            "audio_offset_ms": args.audio_offset_ms,
-            "audio_codec": args.audio_codec,
-        }
+        audio["audio"] = args.audio
 
     return Settings(
         fps=args.fps,

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from stimuli.cli.options import progress, render_options, settings
+from stimuli.cli.options import progress, render_options, settings, speech_source_options
 from visemes.errors import LipstimError
 
 
@@ -26,8 +26,12 @@ def add_parsers(sub, common) -> dict:
         "  lipstim vcv --consonants b,d,g --vowels a,i,u -o set\n"
         "  lipstim vcv --consonants b,d --vowels a --repetitions 3 --jitter 7 --lists 6 -o set\n"
         "  lipstim vcv --consonants b,v,th,d,g --vowels a --view mouth --size 320x240 -o mouth\n"
+        "  lipstim vcv --consonants b,d,g --vowels a --audio espeak -o spoken\n"
+        "  lipstim vcv --consonants b,d --vowels a --audio recording --recordings rec/ -o rec-set\n"
         "\nnames: aba.mp4, or a-b-a_r1.mp4 ... with --repetitions > 1 (identical copies unless "
-        "--jitter).",
+        "--jitter).\n"
+        "--audio espeak|mbrola|recording: each token is timed by its own speech (stops by their "
+        "acoustic\nclosure and burst) and the speech is muxed, so lips and sound agree.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("-o", "--output", required=True, type=Path, help="folder for the set")
@@ -52,6 +56,9 @@ def add_parsers(sub, common) -> dict:
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
     render_options(p)
+    speech_source_options(
+        p, "--audio", "audio_source", ("none", "espeak", "mbrola", "recording"), "none"
+    )
 
     p = sub.add_parser(
         "degrade",
@@ -143,19 +150,32 @@ def _vcv(args) -> int:
 
     if args.lists < 0:
         raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    source = speech_source(args.audio_source, args.voice, args.recordings)
     tokens = plan_vcv_set(args.consonants, args.vowels, args.output, args.repetitions, args.jitter)
     update, close = progress(args.quiet)
     try:
-        paths = render_vcv_set(tokens, settings(args), on_frame=update)
+        paths = render_vcv_set(tokens, settings(args), on_frame=update, audio=source)
     finally:
         close()
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
-        _set_summary(args.output, len(paths), report)
-    return _validation_status(args.output, report)
+        set_summary(args.output, len(paths), report)
+    return validation_status(args.output, report)
 
 
-def _validation_status(folder: Path, report: dict) -> int:
+def speech_source(name: str, voice, recordings):
+    """The checked speech source of a set command (None for ``none``)."""
+    if name == "none":
+        for flag, value in (("--voice", voice), ("--recordings", recordings)):
+            if value is not None:
+                raise LipstimError(f"{flag} needs --audio espeak, mbrola or recording")
+        return None
+    from stimuli.designs.speech_audio import audio_source
+
+    return audio_source(name, voice, recordings)
+
+
+def validation_status(folder: Path, report: dict) -> int:
     """Exit status 1, with one line on stderr, if a stimulus fails validation."""
     failed = report["summary"]["fail"]
     if failed:
@@ -167,7 +187,7 @@ def _validation_status(folder: Path, report: dict) -> int:
     return 0
 
 
-def _set_summary(folder: Path, n: int, report: dict) -> None:
+def set_summary(folder: Path, n: int, report: dict) -> None:
     v = report["summary"]
     print(f"{n} stimuli in {folder.resolve()}/")
     print("  trial lists: conditions.csv, timeline.json, stimuli.csv")
@@ -242,8 +262,8 @@ def _review_folder(folder: Path, videos, lists: int, seed: int, quiet: bool) -> 
         raise LipstimError(f"no stimulus sidecars (*.json) in {folder}; render a set first")
     report = finish_set(folder, paths, lists=lists, seed=seed)
     if not quiet:
-        _set_summary(folder, len(paths), report)
-    return _validation_status(folder, report)
+        set_summary(folder, len(paths), report)
+    return validation_status(folder, report)
 
 
 def _review(args) -> int:

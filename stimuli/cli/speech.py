@@ -18,15 +18,58 @@ def add_parsers(sub, common) -> dict:
         "say",
         parents=[common],
         help="render one utterance to video",
-        description="Render one utterance: video plus sidecar JSON, tracks CSV and TextGrid.",
+        description="Render one utterance: video plus sidecar JSON, tracks CSV and TextGrid.\n"
+        "The input is read as `lipstim phonemes` reads it (shorthand, ARPAbet, IPA, text), and\n"
+        "timed by the default model, by espeak-ng (which also gives the audio), by a forced\n"
+        "aligner's TextGrid (--audio FILE.wav: the recording it aligns) or a segment list.\n"
+        "With audio, stops are timed by their acoustic closure and burst (docs/inputs.md).",
         epilog="examples:\n  lipstim say a/b/a -o out/aba.mp4\n"
         "  lipstim say 'AA1 M AA1' --fps 30000/1001 -o out/ama.mp4\n"
         "  lipstim say a/b/a -o out/aba.mp4 --audio aba.wav --audio-offset-ms -40 --webm\n"
-        "  lipstim say a/b/a -o out/aba.mp4 --frames exr-half --antialias msaa4",
+        "  lipstim say a/b/a -o out/aba.mp4 --frames exr-half --antialias msaa4\n"
+        "  lipstim say a/b/a --timing espeak -o out/aba.mp4          espeak-ng's speech and timing\n"
+        "  lipstim say 'hello world' --g2p espeak --timing espeak -o out/hello.mp4\n"
+        "  lipstim say --textgrid aligned/utt1.TextGrid --audio utt1.wav -o out/utt1.mp4",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input", help="VCV shorthand (a/b/a) or ARPAbet ('AA1 B AA1')")
+    p.add_argument(
+        "input",
+        nargs="?",
+        help="a/b/a, 'AA1 B AA1', 'ˈspiːtʃ' or text (omit with --textgrid or --segments)",
+    )
     p.add_argument("-o", "--output", required=True, type=Path, help="output video, .mp4")
+    g = p.add_argument_group("input and timing (as for lipstim phonemes)")
+    g.add_argument(
+        "--notation",
+        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
+        default="auto",
+        help="how to read INPUT (default: auto, see docs/inputs.md)",
+    )
+    g.add_argument(
+        "--g2p",
+        choices=("cmudict", "espeak"),
+        default="cmudict",
+        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
+    )
+    g.add_argument(
+        "--timing",
+        choices=("default", "espeak"),
+        default="default",
+        help="default duration model, or espeak-ng's timing, whose speech becomes the audio",
+    )
+    g.add_argument("--voice", default=None, help="espeak-ng voice (en-us; MBROLA: mb-us1)")
+    g.add_argument(
+        "--textgrid", type=Path, help="timing from a Praat TextGrid (with --audio: its recording)"
+    )
+    g.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
+    g.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
+    g.add_argument(
+        "--spn",
+        choices=("error", "silence"),
+        default=None,
+        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
+    )
+    g.add_argument("--segments", type=Path, help="timing from a CSV or JSON segment list")
     render_options(p)
     audio_options(p)
 
@@ -146,13 +189,30 @@ def add_parsers(sub, common) -> dict:
     return {"say": _say, "demo": _demo, "phonemes": _phonemes, "tracks": _tracks}
 
 
+def _plain_say(args) -> bool:
+    """True when ``say`` needs none of the timing options (today's path: the input is timed
+    by the default model inside the renderer)."""
+    return (
+        args.timing == "default"
+        and args.g2p == "cmudict"
+        and args.notation == "auto"
+        and args.voice is None
+        and args.textgrid is None
+        and args.segments is None
+    )
+
+
 def _say(args) -> int:
     from stimuli.batch.local import run_jobs
     from stimuli.designs.vcv import Job
 
+    _check_timing_flags(args)
     update, close = progress(args.quiet)
     try:
-        (sidecar,) = run_jobs([Job(args.input, args.output)], settings(args), on_frame=update)
+        if _plain_say(args):
+            (sidecar,) = run_jobs([Job(args.input, args.output)], settings(args), on_frame=update)
+        else:
+            sidecar = _say_timed(args, update)
     finally:
         close()
     if not args.quiet:
@@ -166,6 +226,77 @@ def _say(args) -> int:
             frames = sidecar["frames"]
             print(f"      {frames['count']} frames in {stem.parent / frames['folder']}/")
     return 0
+
+
+def _check_timing_flags(args) -> None:
+    if args.input is None and args.textgrid is None and args.segments is None:
+        raise LipstimError("give INPUT (e.g. a/b/a), --textgrid FILE or --segments FILE")
+    for flag, value in (
+        ("--tier", args.tier),
+        ("--word-tier", args.word_tier),
+        ("--spn", args.spn),
+    ):
+        if value is not None and args.textgrid is None:
+            raise LipstimError(f"{flag} applies to --textgrid FILE only")
+    if args.timing == "espeak" and args.audio is not None:
+        raise LipstimError(
+            "--timing espeak makes its own audio; drop --audio FILE.wav (or use --timing "
+            "default to mux a WAV)"
+        )
+    if args.voice is not None and "espeak" not in (args.timing, args.g2p):
+        raise LipstimError("--voice needs --timing espeak or --g2p espeak")
+
+
+def _say_timed(args, update) -> dict:
+    """``say`` with the timing options: segments from :func:`visemes.parse.timed_segments`,
+    tracks from them, and the audio they came with (espeak-ng's, or ``--audio``)."""
+    from stimuli.designs.speech_audio import retime_stops, retimed_record
+    from stimuli.designs.spoken import render_timed
+    from stimuli.encode.audio import Audio, read_wav
+    from stimuli.encode.files import sha256
+    from visemes.parse import timed_segments
+
+    timed = timed_segments(
+        args.input,
+        rate=args.rate,
+        g2p=args.g2p,
+        notation=args.notation,
+        timing=args.timing,
+        voice=args.voice or "en-us",
+        textgrid=args.textgrid,
+        tier=args.tier,
+        word_tier=args.word_tier,
+        spn=args.spn or "error",
+        segments_file=args.segments,
+    )
+    timing = {"source": timed.source, "g2p": args.g2p, "notation": args.notation}
+    audio, audio_record = None, None
+    if timed.audio is not None:
+        from visemes.espeak import espeak_version
+
+        audio = Audio(timed.audio, int(timed.sample_rate))
+        timing.update(voice=args.voice or "en-us", espeak_version=espeak_version())
+        audio_record = {"source": "espeak", "voice": timing["voice"]}
+    elif args.audio is not None:
+        audio = read_wav(args.audio)
+        audio_record = {"source": str(args.audio), "wav_sha256": sha256(args.audio)}
+    for key, path in (("textgrid", args.textgrid), ("segments", args.segments)):
+        if path is not None:
+            timing.update({key: str(path), f"{key}_sha256": sha256(path)})
+    segments = timed.segments
+    if audio is not None:
+        segments, found = retime_stops(segments, audio)
+        timing["retimed_stops"] = retimed_record(timed.segments, found)
+    label = args.input if args.input is not None else str(args.textgrid or args.segments)
+
+    def progress(done, total):
+        if update:
+            update(args.output.name, done, total)
+
+    return render_timed(
+        label, segments, args.output, settings(args), timing=timing, audio=audio,
+        audio_record=audio_record, progress=progress,
+    )  # fmt: skip
 
 
 def _demo(args) -> int:

@@ -14,8 +14,10 @@ framing for ``auto`` parameters (face width, mouth box).
 
 :func:`equalise_set` matches mean luminance and RMS contrast across a whole set.
 
-Audio is not carried over yet: a degraded video has no audio stream, and its sidecar says
-so (``audio: "not carried"``) when the input had one.
+Audio is kept: the input's audio stream is copied into the output as it is (ffmpeg stream
+copy: the same packets and timestamps, not re-encoded, so the audio-video offset is the
+input's to the sample), and the sidecar's ``audio.carried`` says so; ``audio_offset_ms``
+stays the input's.
 """
 
 from __future__ import annotations
@@ -123,7 +125,10 @@ def degrade_video(
         crf = int((source or {}).get("encoding", {}).get("crf", 18))
     lum = []
     count = 0
-    with VideoWriter(out_mp4, chain.out_size, fps, crf=crf, preset=preset) as video:
+    copy = in_mp4 if info.has_audio else None
+    with VideoWriter(
+        out_mp4, chain.out_size, fps, crf=crf, preset=preset, audio_copy=copy
+    ) as video:
         for n, frame in enumerate(iter_frames(in_mp4)):
             out = chain.apply(frame, n)
             lum.append(round(float(luminance(to_linear(out, TRANSFER)).mean()), 6))
@@ -176,7 +181,16 @@ def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, c
     sidecar.setdefault("encoding", {})
     sidecar["encoding"] = {**sidecar["encoding"], "crf": crf, "transfer": TRANSFER}
     if info.has_audio:
-        sidecar["audio"] = "not carried (degrade_video does not re-mux audio yet)"
+        audio = sidecar.get("audio")
+        sidecar["audio"] = {
+            **(audio if isinstance(audio, dict) else {}),
+            "carried": {
+                "from": derived["video"],
+                "how": "stream copy: the input's audio packets and timestamps, not re-encoded",
+            },
+        }
+    else:
+        sidecar.pop("audio", None)
         sidecar.pop("audio_offset_ms", None)
     sidecar["files"] = files
     sidecar["sha256"] = {name: sha256(out_mp4.parent / name) for name in files.values()}

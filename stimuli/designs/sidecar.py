@@ -66,3 +66,17 @@ def settings_record(settings) -> dict:
 def write_sidecar(path: Path, sidecar: dict) -> Path:
     """Write the sidecar JSON (sorted keys, indented), atomically."""
     return write_atomic(path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+
+
+def update_sidecar(path: Path, changes: dict) -> dict:
+    """Read the sidecar at ``path``, set the top-level ``changes`` (a dict value is merged
+    into a dict already there), write it back atomically; returns the new sidecar."""
+    path = Path(path)
+    sidecar = json.loads(path.read_text(encoding="utf-8"))
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(sidecar.get(key), dict):
+            sidecar[key] = {**sidecar[key], **value}
+        else:
+            sidecar[key] = value
+    write_sidecar(path, sidecar)
+    return sidecar

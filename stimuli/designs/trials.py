@@ -72,6 +72,9 @@ METADATA_COLUMNS = (
     "video_sha256",
 )
 DEFAULT_CONDITION = "intact"
+# Columns an audiovisual (McGurk) set adds to conditions.csv, stimuli.csv and each jsPsych
+# trial's data, from the sidecar's design record; written only when a stimulus has them.
+AUDIOVISUAL_COLUMNS = ("visual", "audio", "offset_ms", "congruent")
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,15 @@ class Stimulus:
     vowel: str
     condition: str
     repetition: int
+
+    @property
+    def audiovisual(self) -> dict:
+        """``visual``, ``audio``, ``offset_ms``, ``congruent`` from an audiovisual design
+        (empty for other stimuli)."""
+        design = self.sidecar.get("design") or {}
+        if not all(k in design for k in AUDIOVISUAL_COLUMNS):
+            return {}
+        return {k: design[k] for k in AUDIOVISUAL_COLUMNS}
 
 
 def _shorthand(symbol: str) -> str | None:
@@ -184,9 +196,10 @@ def _offset(sidecar: dict):
 
 
 def condition_row(s: Stimulus, base: Path) -> dict:
-    """A stimulus's row of ``conditions.csv``."""
+    """A stimulus's row of ``conditions.csv`` (with :data:`AUDIOVISUAL_COLUMNS` for an
+    audiovisual stimulus)."""
     sc = s.sidecar
-    return {
+    return s.audiovisual | {
         "stimulus": _rel(s.video, base),
         "token": s.token,
         "consonant": s.consonant,
@@ -221,6 +234,21 @@ def metadata_row(s: Stimulus, base: Path) -> dict:
     }
 
 
+def condition_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    """The columns of ``conditions.csv``: :data:`CONDITION_COLUMNS`, with
+    :data:`AUDIOVISUAL_COLUMNS` before ``correct_response`` when any stimulus has them."""
+    if not any(s.audiovisual for s in stimuli):
+        return CONDITION_COLUMNS
+    return (*CONDITION_COLUMNS[:-1], *AUDIOVISUAL_COLUMNS, CONDITION_COLUMNS[-1])
+
+
+def _metadata_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    if not any(s.audiovisual for s in stimuli):
+        return METADATA_COLUMNS
+    k = METADATA_COLUMNS.index("audio_offset_ms") + 1
+    return (*METADATA_COLUMNS[:k], *AUDIOVISUAL_COLUMNS, *METADATA_COLUMNS[k:])
+
+
 def _choices(stimuli: Sequence[Stimulus]):
     keys = sorted({s.consonant for s in stimuli if s.consonant})
     if len(keys) >= 2 and all(len(k) == 1 for k in keys):
@@ -231,6 +259,7 @@ def _choices(stimuli: Sequence[Stimulus]):
 def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
     """The jsPsych description: a preload trial and one video trial per stimulus."""
     choices = _choices(stimuli)
+    columns = condition_columns(stimuli)
     trials = []
     for s in stimuli:
         row = condition_row(s, base)
@@ -243,8 +272,7 @@ def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
             "controls": False,
             "response_allowed_while_playing": True,
             "trial_ends_after_video": False,
-            "data": {k: row[k] for k in CONDITION_COLUMNS if k != "correct_response"}
-            | {"correct_response": row["correct_response"]},
+            "data": {k: row.get(k, "") for k in columns},
         }
         if size.get("width") and size.get("height"):
             trial["width"], trial["height"] = int(size["width"]), int(size["height"])
@@ -321,14 +349,15 @@ def write_trial_lists(
             raise LipstimError(f"{s.sidecar_path} and {seen[key]} name the same video {s.video}")
         seen[key] = s.sidecar_path
     rows = [condition_row(s, base) for s in stimuli]
+    columns = condition_columns(stimuli)
     written = {
-        "conditions": write_atomic(base / "conditions.csv", _csv(rows, CONDITION_COLUMNS)),
+        "conditions": write_atomic(base / "conditions.csv", _csv(rows, columns)),
         "timeline": write_atomic(
             base / "timeline.json", json.dumps(jspsych_timeline(stimuli, base), indent=2) + "\n"
         ),
         "stimuli": write_atomic(
             base / "stimuli.csv",
-            _csv([metadata_row(s, base) for s in stimuli], METADATA_COLUMNS),
+            _csv([metadata_row(s, base) for s in stimuli], _metadata_columns(stimuli)),
         ),
     }
     if lists:
@@ -342,9 +371,7 @@ def write_trial_lists(
             # paths stay relative to the set folder, as in conditions.csv: the experiment
             # (a .psyexp or an HTML page) sits there and picks one list
             listed = [dict(condition_row(s, base), order=j + 1) for j, s in enumerate(chosen)]
-            written[name] = write_atomic(
-                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS))
-            )
+            written[name] = write_atomic(folder / f"{name}.csv", _csv(listed, ("order", *columns)))
             write_atomic(
                 folder / f"{name}.json",
                 json.dumps(jspsych_timeline(chosen, base), indent=2) + "\n",

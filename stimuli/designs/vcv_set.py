@@ -11,6 +11,9 @@
   every token's speaking rate is multiplied by a factor drawn uniformly from
   [1 - 0.05, 1 + 0.05] by ``numpy.random.default_rng(SeedSequence([seed, vowel, consonant,
   repetition]))`` (indices in the order given), recorded under ``design.jitter``;
+* with an audio source (``--audio espeak|mbrola|recording``) every token is timed by its own
+  speech, which is muxed (:mod:`stimuli.designs.spoken`); the sidecar's ``timing`` and
+  ``audio`` records say which source, voice and espeak-ng version;
 * each sidecar gets a ``design`` record (set, token, consonant, vowel, repetition);
 * :func:`finish_set` writes the trial lists (:mod:`stimuli.designs.trials`), the validation
   report (:mod:`stimuli.designs.validate`), and the contact sheets, track plots and
@@ -26,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stimuli.designs.speech_audio import AudioSource
+from stimuli.designs.spoken import render_spoken
 from stimuli.designs.stimulus import Settings, render_stimulus
 from stimuli.designs.vcv import vcv_jobs
 from stimuli.encode.files import write_atomic
@@ -149,15 +154,29 @@ def render_vcv_set(
     tokens: Sequence[Token],
     settings: Settings,
     on_frame: Callable[[str, int, int], None] | None = None,
+    audio: AudioSource | None = None,
 ) -> list[Path]:
-    """Render (or copy) every token; returns the sidecar paths in token order."""
+    """Render (or copy) every token; returns the sidecar paths in token order.
+
+    With ``audio`` (:func:`stimuli.designs.speech_audio.audio_source`), each token is timed
+    by its own speech from that source and the speech is muxed
+    (:func:`stimuli.designs.spoken.render_spoken`); every token's speech is made (or its
+    recording read) before anything renders, so a missing file fails at once."""
     from stimuli.face.face import load_face
 
+    tokens = [
+        replace(t, copy_of=None) if t.copy_of is not None and settings.frames else t for t in tokens
+    ]  # PNG frames carry their stimulus's name: render every repetition
+    speech = {}
+    if audio is not None:
+        if audio.name == "recording" and any(t.rate_factor != 1.0 for t in tokens):
+            raise LipstimError("--jitter varies the speaking rate, which a recording cannot")
+        for t in tokens:
+            if t.copy_of is None:
+                speech[t.out] = audio.speech(t.text, rate=round(settings.rate * t.rate_factor, 6))
     face = load_face(settings.face)
     paths = []
     for t in tokens:
-        if t.copy_of is not None and settings.frames:
-            t = replace(t, copy_of=None)  # PNG frames carry their stimulus's name: render
         if t.copy_of is not None:
             path = _copy(t)
         else:
@@ -167,7 +186,10 @@ def render_vcv_set(
                 if on_frame:
                     on_frame(name, done, total)
 
-            render_stimulus(t.text, t.out, s, face=face, progress=progress)
+            if audio is None:
+                render_stimulus(t.text, t.out, s, face=face, progress=progress)
+            else:
+                render_spoken(t.text, t.out, s, speech[t.out], face=face, progress=progress)
             path = t.out.with_suffix(".json")
         _annotate(path, t)
         paths.append(path)

@@ -11,7 +11,9 @@ Both use the BT.709 R'G'B' -> Y'CbCr matrix in limited range, with the stream ta
 (``color_space``, ``color_primaries``, ``color_transfer``); without the explicit matrix ffmpeg
 would use BT.601.  Settings that affect the bytes are fixed (thread counts, bitexact muxing),
 so the same frames give the same files.  Audio comes in as a WAV already placed on the
-video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and muxes it.
+video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and muxes it; or, for
+a re-encoded copy of a video (degradations), the input's audio stream is copied unchanged
+(``audio_copy``).
 
 ffmpeg runs in its own process and a writer thread feeds its pipe
 (:class:`~stimuli.encode.background.Background`), so the render loop never waits on the
@@ -37,6 +39,7 @@ from stimuli.encode.background import Background
 from visemes.errors import LipstimError
 
 AUDIO_CODECS = {"aac": ("aac", ["-b:a", "192k"]), "flac": ("flac", [])}
+COPY = "copy"  # the audio stream of another file, muxed as it is (not re-encoded)
 COLOUR_FILTER = (
     "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,"
     "format=yuv420p,"
@@ -104,7 +107,8 @@ class Target:
 
 
 def input_args(width: int, height: int, fps: Fraction, audio_wav: Path | None) -> list[str]:
-    """ffmpeg's global and input options: raw RGB24 frames on stdin, then the audio WAV."""
+    """ffmpeg's global and input options: raw RGB24 frames on stdin, then the audio (a WAV,
+    or the file whose audio stream is copied)."""
     rate = f"{fps.numerator}/{fps.denominator}"
     args = [ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-nostdin", "-y",
             "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
@@ -127,7 +131,9 @@ def output_args(target: Target, fps: Fraction, audio_codec: str | None) -> list[
                  "-deadline", "good", "-cpu-used", "4", "-row-mt", "0", "-threads", "2",
                  "-tile-columns", "0"]  # fmt: skip
     args += ["-pix_fmt", "yuv420p", *COLOUR_TAGS, "-fps_mode", "cfr", "-r", rate]
-    if audio_codec:
+    if audio_codec == COPY:
+        args += ["-c:a", "copy"]
+    elif audio_codec:
         if target.codec == "h264":
             name, extra = AUDIO_CODECS[audio_codec]
             args += ["-c:a", name, *extra]
@@ -153,6 +159,9 @@ class VideoWriter:
     webm : also write this ``.webm`` (VP9 at ``webm_crf``, 0..63; Opus audio).
     audio : ``(int16 samples, rate)`` already placed on the video's timeline, or None.
     audio_codec : ``aac`` (default) or ``flac`` for the MP4.
+    audio_copy : an MP4 whose first audio stream goes into the MP4 as it is (stream copy:
+        the same packets and timestamps, e.g. for a degraded copy of a stimulus); instead of
+        ``audio``.
     queue_depth : frames that may wait for the pipe.
 
     Use as a context manager; :meth:`write` takes ``(height, width, 3)`` uint8 frames, which
@@ -170,6 +179,7 @@ class VideoWriter:
         webm_crf: int = 31,
         audio: tuple[np.ndarray, int] | None = None,
         audio_codec: str = "aac",
+        audio_copy: str | Path | None = None,
         queue_depth: int = 4,
     ):
         self.path = Path(path)
@@ -192,15 +202,16 @@ class VideoWriter:
         self._tmp = {t.path: t.path.with_name(f".{t.path.name}.partial-{os.getpid()}")
                      for t in self.targets}  # fmt: skip
         self._wav = None
+        if audio_copy is not None and (audio is not None or webm is not None):
+            raise LipstimError("audio_copy goes alone into an MP4 (no audio samples, no WebM)")
         if audio is not None:
             samples, rate = audio
             self._wav = write_temp_wav(self.path, samples, rate)
-        args = input_args(self.width, self.height, self.fps, self._wav)
+        second = Path(audio_copy) if audio_copy is not None else self._wav
+        codec = COPY if audio_copy is not None else audio_codec if audio is not None else None
+        args = input_args(self.width, self.height, self.fps, second)
         for t in self.targets:
-            args += [
-                *output_args(t, self.fps, audio_codec if audio else None),
-                str(self._tmp[t.path]),
-            ]
+            args += [*output_args(t, self.fps, codec), str(self._tmp[t.path])]
         self.command = args
         try:
             self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
