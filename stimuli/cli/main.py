@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 failure (a one-line error on stderr, no traceback), 2 u
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from stimuli.cli import audiovisual, doctor, experiment, sets, speech
@@ -31,6 +32,26 @@ examples:
 Input is the VCV shorthand (a/b/a, aba, a/th/a; vowels a e i o u) or ARPAbet ("AA1 B AA1").
 Headless OpenGL: EGL first, OSMesa as fallback; force one with --gl or LIPSTIM_GL=egl|osmesa.
 """
+
+
+# Options whose value is a comma-separated list that may start with a minus sign
+# ("--offsets-ms -100,0,100"): argparse would read "-100,0,100" as an option.
+SIGNED_LIST_OPTIONS = ("--offsets-ms",)
+_SIGNED_LIST = re.compile(r"^-[0-9.]")
+
+
+def join_signed_lists(argv: list[str]) -> list[str]:
+    """``["--offsets-ms", "-100,0,100"]`` -> ``["--offsets-ms=-100,0,100"]``."""
+    out, k = [], 0
+    while k < len(argv):
+        arg = argv[k]
+        if arg in SIGNED_LIST_OPTIONS and k + 1 < len(argv) and _SIGNED_LIST.match(argv[k + 1]):
+            out.append(f"{arg}={argv[k + 1]}")
+            k += 2
+        else:
+            out.append(arg)
+            k += 1
+    return out
 
 
 class _Parser(argparse.ArgumentParser):
@@ -67,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_signed_lists(sys.argv[1:] if argv is None else list(argv)))
     if args.command is None:
         parser.print_help()
         return 2

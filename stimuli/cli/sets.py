@@ -166,9 +166,10 @@ def _vcv(args) -> int:
 def speech_source(name: str, voice, recordings):
     """The checked speech source of a set command (None for ``none``)."""
     if name == "none":
-        for flag, value in (("--voice", voice), ("--recordings", recordings)):
-            if value is not None:
-                raise LipstimError(f"{flag} needs --audio espeak, mbrola or recording")
+        if voice is not None:
+            raise LipstimError("--voice needs --audio espeak or --audio mbrola")
+        if recordings is not None:
+            raise LipstimError("--recordings needs --audio recording")
         return None
     from stimuli.designs.speech_audio import audio_source
 
