@@ -129,3 +129,43 @@ def locate(signal, template) -> int:
         np.asarray(signal, float), np.asarray(template, float), mode="valid", method="fft"
     )
     return int(np.argmax(c))
+
+
+def closure_and_burst_ms(y, rate=48000):
+    """The tests' own stop detector, independent of lipstim's: the energy of the first
+    difference in 1 ms frames; the closure is the longest run of frames more than 25 dB under
+    the loudest frame, inside the speech (from the first to the last frame within 40 dB of
+    the loudest).  Returns (first closure frame, first frame after it) in ms."""
+    import numpy as np
+
+    hop = rate // 1000
+    d = np.diff(np.asarray(y, float), prepend=float(y[0]))
+    n = len(d) // hop
+    e = 10 * np.log10(np.mean(d[: n * hop].reshape(n, hop) ** 2, axis=1) + 1e-6)
+    speech = np.flatnonzero(e > e.max() - 40)
+    quiet = e[speech[0] : speech[-1] + 1] < e.max() - 25
+    runs, k = [], 0
+    while k < len(quiet):
+        if quiet[k]:
+            j = k
+            while j < len(quiet) and quiet[j]:
+                j += 1
+            runs.append((k, j))
+            k = j
+        else:
+            k += 1
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    return speech[0] + a, speech[0] + b
+
+
+def write_praat_textgrid(path, segments, end):
+    """A TextGrid of ``segments`` written by praatio itself (as an aligner's would be), not
+    by lipstim's writer; silences as empty intervals."""
+    from praatio import textgrid
+
+    tg = textgrid.Textgrid()
+    entries = [(round(s.start, 6), round(s.end, 6), "" if s.symbol == "sil" else s.label)
+               for s in segments]  # fmt: skip
+    tg.addTier(textgrid.IntervalTier("phones", entries, 0.0, end))
+    tg.save(str(path), format="long_textgrid", includeBlankSpaces=True)
+    return path

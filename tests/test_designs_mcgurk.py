@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import decode_audio, run_lipstim, streams
+from conftest import closure_and_burst_ms, decode_audio, run_lipstim, streams
 
 pytestmark = [
     pytest.mark.slow,
@@ -28,31 +28,6 @@ OFFSETS = (-100, 0, 100)
 # frame that holds it (up to 1 ms early); lipstim's detector, which placed the audio, reads
 # it to within 0.5 ms (tests/test_designs_speech_audio.py).  Together: 1.5 ms.
 TOLERANCE_MS = 1.5
-
-
-def closure_and_burst_ms(y, rate=48000):
-    """This test's own stop detector, independent of lipstim's: the energy of the first
-    difference in 1 ms frames; the closure is the longest run of frames more than 25 dB under
-    the loudest frame, inside the speech (from the first to the last frame within 40 dB of
-    the loudest).  Returns (first closure frame, first frame after it) in ms."""
-    hop = rate // 1000
-    d = np.diff(np.asarray(y, float), prepend=float(y[0]))
-    n = len(d) // hop
-    e = 10 * np.log10(np.mean(d[: n * hop].reshape(n, hop) ** 2, axis=1) + 1e-6)
-    speech = np.flatnonzero(e > e.max() - 40)
-    quiet = e[speech[0] : speech[-1] + 1] < e.max() - 25
-    runs, k = [], 0
-    while k < len(quiet):
-        if quiet[k]:
-            j = k
-            while j < len(quiet) and quiet[j]:
-                j += 1
-            runs.append((k, j))
-            k = j
-        else:
-            k += 1
-    a, b = max(runs, key=lambda r: r[1] - r[0])
-    return speech[0] + a, speech[0] + b
 
 
 def sidecar(folder, name):

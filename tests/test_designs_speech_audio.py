@@ -9,6 +9,7 @@ import ctypes.util
 import numpy as np
 import pytest
 
+from conftest import write_praat_textgrid
 from stimuli.designs.landmarks import find_stop, load_params
 from visemes.errors import LipstimError
 
@@ -158,17 +159,6 @@ def test_mbrola_voice_gives_a_retimed_stop():
 
     sa = audio_source("mbrola").speech("a/b/a")
     assert sa.voice == "mb-us1" and sa.audio.rate == 16000 and sa.record["retimed"]
-
-
-def write_praat_textgrid(path, segments, end):
-    """A TextGrid written by praatio itself (as an aligner's would be), not by lipstim."""
-    from praatio import textgrid
-
-    tg = textgrid.Textgrid()
-    entries = [(round(s.start, 6), round(s.end, 6), "" if s.symbol == "sil" else s.label)
-               for s in segments]  # fmt: skip
-    tg.addTier(textgrid.IntervalTier("phones", entries, 0.0, end))
-    tg.save(str(path), format="long_textgrid", includeBlankSpaces=True)
 
 
 @pytest.fixture(scope="module")

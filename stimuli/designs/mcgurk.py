@@ -258,7 +258,7 @@ def _visual_timing(speech, visual_timing: str) -> dict:
     out = {
         "source": speech.source,
         "voice": speech.voice,
-        "retimed_stops": speech.record["retimed"],
+        "retimed_stops": speech.record["retimed_stops"],
     }
     for key in ("espeak_version", "wav", "textgrid", "textgrid_sha256"):
         if key in speech.record:

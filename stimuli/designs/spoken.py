@@ -69,7 +69,7 @@ def render_spoken(
     timing = {
         "source": speech.source,
         "voice": speech.voice,
-        "retimed_stops": speech.record["retimed"],
+        "retimed_stops": speech.record["retimed_stops"],
     }
     for key in ("espeak_version", "wav", "textgrid", "textgrid_sha256"):
         if key in speech.record:
