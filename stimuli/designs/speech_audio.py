@@ -16,15 +16,15 @@ Sources (:data:`SOURCES`; another name is an error listing these):
 * ``recording``: a mono 16-bit WAV and its TextGrid (e.g. from a forced aligner), whose phones
   must be the token's.
 
-**Stops are timed by the acoustics.** When the consonant is one stop or affricate
-(``b d g p t k ch j``), the closure onset and the burst are found in the audio
-(:mod:`stimuli.designs.landmarks`), and the consonant's segment is set to [onset, burst): the
-vowel before it ends at the onset, the vowel after it starts at the burst.  espeak-ng's events
-put a voiced stop's boundary after its burst and transition (46 ms after it for /aba/) and a
-voiceless stop's closure inside the vowel before it, so without this the lips would open
-well after the sound does.  The segments as the source gave them stay in the record.  For
-other consonants (or when no closure is found) the anchors are the segment boundaries, and
-the record says which.
+**Stops are timed by the acoustics** (:func:`retime_stops`, also used by ``lipstim say``
+when it has audio).  Every stop or affricate (``b d g p t k ch j``) between two non-silent,
+non-stop segments gets the segment [closure onset, burst), both found in the audio
+(:mod:`stimuli.designs.landmarks`): the segment before it ends at the onset, the one after it
+starts at the burst.  espeak-ng's events put a voiced stop's end after its burst and
+transition (45 ms after it for /aba/) and a voiceless stop's silent closure inside the vowel
+before it (41 ms for /apa/), so without this the lips would open well after the sound does.
+The segments as the source gave them stay in the record.  For other consonants (or when no
+closure is found) the anchors are the segment boundaries, and the record says which.
 """
 
 from __future__ import annotations

@@ -5,8 +5,10 @@ For a folder ``DIR`` of stimuli it writes, atomically:
 * ``DIR/conditions.csv``: a PsychoPy conditions file, one row per stimulus: ``stimulus``
   (the video's path relative to ``DIR``), ``token``, ``consonant``, ``vowel``,
   ``condition``, ``repetition``, ``duration_s``, ``fps``, ``frame_count``,
-  ``audio_offset_ms`` (empty when the sidecar has none) and ``correct_response`` (the
-  consonant);
+  ``audio_offset_ms`` (empty when the sidecar has none), for audiovisual (McGurk) sets
+  ``visual``, ``audio``, ``offset_ms`` and ``congruent`` (:data:`AUDIOVISUAL_COLUMNS`, from the
+  sidecar's ``design``; only when a stimulus has them), and ``correct_response`` (the
+  consonant; the audio's for audiovisual stimuli);
 * ``DIR/timeline.json``: a jsPsych 7 timeline of ``video-keyboard-response`` trials
   (``jsPsychVideoKeyboardResponse``), each with ``stimulus: [path]`` and its ``data``, plus
   a ``preload`` trial listing every video (see ``docs/designs.md`` for the five lines of
