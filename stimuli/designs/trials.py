@@ -5,8 +5,10 @@ For a folder ``DIR`` of stimuli it writes, atomically:
 * ``DIR/conditions.csv``: a PsychoPy conditions file, one row per stimulus: ``stimulus``
   (the video's path relative to ``DIR``), ``token``, ``consonant``, ``vowel``,
   ``condition``, ``repetition``, ``duration_s``, ``fps``, ``frame_count``,
-  ``audio_offset_ms`` (empty when the sidecar has none) and ``correct_response`` (the
-  consonant);
+  ``audio_offset_ms`` (empty when the sidecar has none), for audiovisual (McGurk) sets
+  ``visual``, ``audio``, ``offset_ms`` and ``congruent`` (:data:`AUDIOVISUAL_COLUMNS`, from the
+  sidecar's ``design``; only when a stimulus has them), and ``correct_response`` (the
+  consonant; the audio's for audiovisual stimuli);
 * ``DIR/timeline.json``: a jsPsych 7 timeline of ``video-keyboard-response`` trials
   (``jsPsychVideoKeyboardResponse``), each with ``stimulus: [path]`` and its ``data``, plus
   a ``preload`` trial listing every video (see ``docs/designs.md`` for the five lines of
@@ -75,6 +77,9 @@ METADATA_COLUMNS = (
     "video_sha256",
 )
 DEFAULT_CONDITION = "intact"
+# Columns an audiovisual (McGurk) set adds to conditions.csv, stimuli.csv and each jsPsych
+# trial's data, from the sidecar's design record; written only when a stimulus has them.
+AUDIOVISUAL_COLUMNS = ("visual", "audio", "offset_ms", "congruent")
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,44 @@ class Stimulus:
     condition: str
     repetition: int
     columns: dict = field(default_factory=dict)
+
+    @property
+    def audiovisual(self) -> dict:
+        """``visual``, ``audio``, ``offset_ms``, ``congruent`` from an audiovisual design
+        (empty for other stimuli)."""
+        design = self.sidecar.get("design") or {}
+        if not all(k in design for k in AUDIOVISUAL_COLUMNS):
+            return {}
+        return {k: design[k] for k in AUDIOVISUAL_COLUMNS}
+
+
+def _design_columns(path: Path, design: dict) -> dict:
+    """A design's extra trial-list columns (``design.columns``: a list of ``[name, value]``
+    pairs, kept in order, or an object of name -> value), checked."""
+    columns = design.get("columns") or {}
+    problem = LipstimError(
+        f"{path}: key 'design.columns' must be a list of [name, value] pairs or an object"
+    )
+    if isinstance(columns, list):
+        if not all(isinstance(c, list) and len(c) == 2 and isinstance(c[0], str) for c in columns):
+            raise problem
+        columns = dict(columns)
+    if not isinstance(columns, dict):
+        raise problem
+    clash = sorted(set(columns) & set(METADATA_COLUMNS))
+    if clash:
+        raise LipstimError(
+            f"{path}: key 'design.columns' repeats the standard column(s) {', '.join(clash)}"
+        )
+    return dict(columns)
+
+
+def extra_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    """The design columns of ``stimuli``, in order of first appearance."""
+    out: dict[str, None] = {}
+    for s in stimuli:
+        out.update(dict.fromkeys(s.columns))
+    return tuple(out)
 
 
 def _shorthand(symbol: str) -> str | None:
@@ -154,35 +197,6 @@ def load_stimulus(sidecar_path: str | Path) -> Stimulus:
     )
 
 
-def _design_columns(path: Path, design: dict) -> dict:
-    """A design's extra trial-list columns (``design.columns``: a list of ``[name, value]``
-    pairs, kept in order, or an object of name -> value), checked."""
-    columns = design.get("columns") or {}
-    problem = LipstimError(
-        f"{path}: key 'design.columns' must be a list of [name, value] pairs or an object"
-    )
-    if isinstance(columns, list):
-        if not all(isinstance(c, list) and len(c) == 2 and isinstance(c[0], str) for c in columns):
-            raise problem
-        columns = dict(columns)
-    if not isinstance(columns, dict):
-        raise problem
-    clash = sorted(set(columns) & set(METADATA_COLUMNS))
-    if clash:
-        raise LipstimError(
-            f"{path}: key 'design.columns' repeats the standard column(s) {', '.join(clash)}"
-        )
-    return dict(columns)
-
-
-def extra_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
-    """The design columns of ``stimuli``, in order of first appearance."""
-    out: dict[str, None] = {}
-    for s in stimuli:
-        out.update(dict.fromkeys(s.columns))
-    return tuple(out)
-
-
 def find_sidecars(folder: str | Path) -> list[Path]:
     """The stimulus sidecars (``format`` lipstim-stimulus) directly in ``folder``, by name."""
     folder = Path(folder)
@@ -218,9 +232,10 @@ def _offset(sidecar: dict):
 
 
 def condition_row(s: Stimulus, base: Path) -> dict:
-    """A stimulus's row of ``conditions.csv``."""
+    """A stimulus's row of ``conditions.csv`` (with :data:`AUDIOVISUAL_COLUMNS` for an
+    audiovisual stimulus)."""
     sc = s.sidecar
-    return {
+    return s.audiovisual | {
         "stimulus": _rel(s.video, base),
         "token": s.token,
         "consonant": s.consonant,
@@ -256,6 +271,24 @@ def metadata_row(s: Stimulus, base: Path) -> dict:
     }
 
 
+def condition_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    """The columns of ``conditions.csv``: :data:`CONDITION_COLUMNS`, with
+    :data:`AUDIOVISUAL_COLUMNS` before ``correct_response`` when any stimulus has them, then
+    the designs' extra columns (:func:`extra_columns`)."""
+    base = CONDITION_COLUMNS
+    if any(s.audiovisual for s in stimuli):
+        base = (*CONDITION_COLUMNS[:-1], *AUDIOVISUAL_COLUMNS, CONDITION_COLUMNS[-1])
+    return (*base, *extra_columns(stimuli))
+
+
+def _metadata_columns(stimuli: Sequence[Stimulus]) -> tuple[str, ...]:
+    base = METADATA_COLUMNS
+    if any(s.audiovisual for s in stimuli):
+        k = METADATA_COLUMNS.index("audio_offset_ms") + 1
+        base = (*METADATA_COLUMNS[:k], *AUDIOVISUAL_COLUMNS, *METADATA_COLUMNS[k:])
+    return (*base, *extra_columns(stimuli))
+
+
 def _choices(stimuli: Sequence[Stimulus]):
     keys = sorted({s.consonant for s in stimuli if s.consonant})
     if len(keys) >= 2 and all(len(k) == 1 for k in keys):
@@ -266,7 +299,7 @@ def _choices(stimuli: Sequence[Stimulus]):
 def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
     """The jsPsych description: a preload trial and one video trial per stimulus."""
     choices = _choices(stimuli)
-    extra = extra_columns(stimuli)
+    columns = condition_columns(stimuli)
     trials = []
     for s in stimuli:
         row = condition_row(s, base)
@@ -279,9 +312,7 @@ def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
             "controls": False,
             "response_allowed_while_playing": True,
             "trial_ends_after_video": False,
-            "data": {k: row[k] for k in CONDITION_COLUMNS if k != "correct_response"}
-            | {"correct_response": row["correct_response"]}
-            | {k: row.get(k, "") for k in extra},
+            "data": {k: row.get(k, "") for k in columns},
         }
         if size.get("width") and size.get("height"):
             trial["width"], trial["height"] = int(size["width"]), int(size["height"])
@@ -358,17 +389,15 @@ def write_trial_lists(
             raise LipstimError(f"{s.sidecar_path} and {seen[key]} name the same video {s.video}")
         seen[key] = s.sidecar_path
     rows = [condition_row(s, base) for s in stimuli]
-    extra = extra_columns(stimuli)
+    columns = condition_columns(stimuli)
     written = {
-        "conditions": write_atomic(
-            base / "conditions.csv", _csv(rows, (*CONDITION_COLUMNS, *extra))
-        ),
+        "conditions": write_atomic(base / "conditions.csv", _csv(rows, columns)),
         "timeline": write_atomic(
             base / "timeline.json", json.dumps(jspsych_timeline(stimuli, base), indent=2) + "\n"
         ),
         "stimuli": write_atomic(
             base / "stimuli.csv",
-            _csv([metadata_row(s, base) for s in stimuli], (*METADATA_COLUMNS, *extra)),
+            _csv([metadata_row(s, base) for s in stimuli], _metadata_columns(stimuli)),
         ),
     }
     if lists:
@@ -382,9 +411,7 @@ def write_trial_lists(
             # paths stay relative to the set folder, as in conditions.csv: the experiment
             # (a .psyexp or an HTML page) sits there and picks one list
             listed = [dict(condition_row(s, base), order=j + 1) for j, s in enumerate(chosen)]
-            written[name] = write_atomic(
-                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS, *extra))
-            )
+            written[name] = write_atomic(folder / f"{name}.csv", _csv(listed, ("order", *columns)))
             write_atomic(
                 folder / f"{name}.json",
                 json.dumps(jspsych_timeline(chosen, base), indent=2) + "\n",
