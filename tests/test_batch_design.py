@@ -215,45 +215,191 @@ def test_reserved_ids_are_refused(tmp_path):
     assert "naming.id" in message
 
 
-def test_factors_the_renderer_lacks_are_refused_clearly(tmp_path):
-    fields = design_mod.settings_fields()
-    for key, field in (("audio_offset_ms", "audio_offset_ms"), ("degradation", "degradation")):
-        if field in fields:
-            continue  # this version supports it; see the pass-through test
-        message = error_of(tmp_path, f'[factors]\nconsonant = ["b"]\n{key} = [0]')
-        assert f"factor {key} is not supported by this version" in message
-        assert f"factors.{key}" in message
-    if "audio" not in fields:
-        message = error_of(tmp_path, '[factors]\nconsonant = ["b"]\n[outputs]\naudio = true')
-        assert "outputs.audio" in message and "not supported" in message
+def test_a_key_whose_settings_field_this_version_lacks_is_refused(tmp_path, monkeypatch):
+    fields = design_mod.settings_fields() - {"audio_offset_ms"}
+    monkeypatch.setattr(design_mod, "settings_fields", lambda: fields)
+    message = error_of(tmp_path, '[factors]\nconsonant = ["b"]\naudio_offset_ms = [0]')
+    assert "factor audio_offset_ms is not supported by this version" in message
+    assert "factors.audio_offset_ms" in message
 
 
-def test_factors_pass_through_to_settings_fields_when_they_exist(tmp_path, monkeypatch):
-    # A Settings with the fields other engineers are adding: the same design table maps the
-    # design keys onto them, with no change to the batch code.
-    base = design_mod.Settings
-    extra = [("audio_offset_ms", float, 0.0), ("degradation", str, "none"), ("audio", bool, False)]
-    wider = dataclasses.make_dataclass(
-        "Settings",
-        [
-            (f, t, dataclasses.field(default=d))
-            for f, t, d in extra
-            if f not in {g.name for g in dataclasses.fields(base)}
-        ],
-        bases=(base,),
-    )
-    monkeypatch.setattr(design_mod, "Settings", wider)
+def wav(path, channels=1, rate=48000, n=4800):
+    import wave
+
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(channels)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(b"\0\0" * channels * n)
+    return path
+
+
+def test_degradation_levels_audio_and_outputs_reach_each_stimulus(tmp_path):
+    (tmp_path / "wav").mkdir()
+    for token in ("aba", "ada"):
+        wav(tmp_path / "wav" / f"{token}.wav")
     d = load_design(
         write(
             tmp_path,
-            '[factors]\nconsonant = ["b"]\naudio_offset_ms = [-200, 0, 150.5]\n'
-            'degradation = ["none", "blur-4"]\n[outputs]\naudio = true\n',
+            """
+[factors]
+consonant = ["b", "d"]
+degradation = ["none", "blur3", "blur:sigma=6.0"]
+audio_offset_ms = [-200, 150.5]
+[degradations]
+blur3 = ["blur:sigma=3", { name = "noise", sigma = 0.02, seed = 4 }]
+[settings]
+size = [64, 48]
+audio = "wav/{vcv}.wav"
+lead_in_ms = 100
+[naming]
+folder = "{degradation}"
+[outputs]
+webm = true
+frames = "exr-half"
+trial_lists = { lists = 2, seed = 3 }
+""",
         )
     )
-    got = [(s.id, s.settings.audio_offset_ms, s.settings.degradation) for s in d.stimuli]
-    assert got[0] == ("aba_av-200ms_none", -200, "none")
-    assert got[-1] == ("aba_av150.5ms_blur-4", 150.5, "blur-4")
-    assert all(s.settings.audio is True for s in d.stimuli)
+    assert len(d.stimuli) == 12 and d.trial_lists == {"lists": 2, "seed": 3}
+    by_id = {s.id: s for s in d.stimuli}
+    none = by_id["aba_none_av-200ms"]
+    assert none.stem == "none/aba_none_av-200ms" and none.degradation == ()
+    assert none.condition is None
+    blur3 = by_id["ada_blur3_av150.5ms"]
+    assert [str(x) for x in blur3.degradation] == ["blur:sigma=3", "noise:sigma=0.02,seed=4"]
+    assert blur3.condition == "blur3" and blur3.stem == "blur3/ada_blur3_av150.5ms"
+    inline = by_id["aba_blur-sigma-6_av-200ms"]  # written 6.0: one canonical spelling
+    assert [str(x) for x in inline.degradation] == ["blur:sigma=6"]
+    assert inline.levels["degradation"] == "blur:sigma=6"
+    s = blur3.settings
+    assert s.audio == str((tmp_path / "wav" / "ada.wav").resolve())  # the pattern, filled
+    assert none.settings.audio.endswith("aba.wav")
+    assert (s.audio_offset_ms, s.lead_in_ms, s.webm, s.frames) == (150.5, 100.0, True, "exr-half")
+    assert design_mod.load_design(write(tmp_path, "[factors]\nconsonant = ['b']\n[outputs]\n"
+                                        "frames = true\n", "f.toml")).stimuli[0].settings.frames == "png8"  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "text, key, words",
+    [
+        (
+            '[factors]\nconsonant = ["b"]\ndegradation = ["none", "blur3"]\n'
+            '[degradations]\nblur3 = ["blurr:sigma=3"]',
+            "degradations.blur3[0]",
+            ["unknown degradation 'blurr'", "valid:", "bandpass"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[degradations]\nb = ["blur:sigm=3"]',
+            "degradations.b[0]",
+            ["no parameter 'sigm'", "sigma"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[degradations]\nb = [{ name = "blur", sigma = 900 }]',
+            "degradations.b[0]",
+            ["sigma=900", "0..500"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[degradations]\nb = ["blur"]',
+            "degradations.b[0]",
+            ["exactly one of sigma= or cpf="],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[degradations]\nb = ["equalise:mean=0.2,rms=0.3", "blur:sigma=1"]',
+            "degradations.b",
+            ["equalise must come last"],
+        ),
+        ('[factors]\nconsonant = ["b"]\n[degradations]\nb = []', "degradations.b", ["non-empty"]),
+        (
+            '[factors]\nconsonant = ["b"]\n[degradations]\nnone = ["invert"]',
+            "degradations.none",
+            ["reserved"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\ndegradation = ["none", "blur4"]\n'
+            '[degradations]\nblur3 = ["blur:sigma=3"]',
+            "factors.degradation[1]",
+            ["'blur4'", "blur3", "blur:sigma=3", "unknown degradation"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\ndegradation = "mosaic:block=1"',
+            "settings.degradation",
+            ["block=1", "outside 2..4096"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "espeak"',
+            "settings.audio",
+            ["'espeak' is not supported yet", "WAV"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "none.wav"',
+            "settings.audio",
+            ["none.wav", "does not exist"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "x.mp3"',
+            "settings.audio",
+            ["not a .wav"],
+        ),
+        (
+            '[factors]\nconsonant = ["b", "d"]\n[settings]\naudio = "{vcv}.wav"',
+            "settings.audio",
+            ["for ada", "ada.wav", "does not exist"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\naudio_offset_ms = [0, 40]',
+            "factors.audio_offset_ms",
+            ["need audio", "audio ="],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\naudio = true',
+            "outputs.audio",
+            ["needs a WAV file"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "aba.wav"\n[outputs]\naudio = false',
+            "outputs.audio",
+            ["remove one"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\nframes = "jpg"',
+            "outputs.frames",
+            ["png16", "tiff16", "exr-half", "exr-float"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\nwebm = "yes"',
+            "outputs.webm",
+            ["true or false"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\nvideo = "webm"',
+            "outputs.video",
+            ["webm = true"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\ntrial_lists = { lits = 2 }',
+            "outputs.trial_lists.lits",
+            ["lists, seed"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[outputs]\ntrial_lists = { lists = -1 }',
+            "outputs.trial_lists.lists",
+            [">= 0"],
+        ),
+    ],
+)
+def test_degradation_audio_and_output_errors_cite_file_and_key(tmp_path, text, key, words):
+    wav(tmp_path / "aba.wav")
+    message = error_of(tmp_path, text)
+    assert f"key '{key}'" in message, message
+    for w in words:
+        assert w in message, message
+
+
+def test_a_stereo_or_8_bit_wav_is_refused_with_the_conversion(tmp_path):
+    wav(tmp_path / "st.wav", channels=2)
+    message = error_of(tmp_path, '[factors]\nconsonant = ["b"]\naudio = ["st.wav"]')
+    assert "factors.audio[0]" in message and "mono" in message and "ffmpeg -i" in message
 
 
 def test_shipped_example_is_small_complete_and_valid(tmp_path):
@@ -262,10 +408,19 @@ def test_shipped_example_is_small_complete_and_valid(tmp_path):
     text = proc.stdout
     data = tomllib.loads(text)
     assert set(data) >= {"experiment", "factors", "settings", "naming", "outputs"}
-    assert "# audio_offset_ms = [" in text  # kept, commented out, until audio lands
+    assert "# degradation = [" in text and "# audio = " in text  # shown, commented out
     d = load_design(write(tmp_path, text, "example.toml"))
     assert 6 <= len(d.stimuli) <= 12
     assert len({s.id for s in d.stimuli}) == len(d.stimuli)
+    # its commented degradation lines, switched on, are a valid design too
+    on = [
+        line[2:] if line.startswith(("# degradation =", "# [degradations]", "# blur3", "# mouth"))
+        else line
+        for line in text.splitlines()
+    ]  # fmt: skip
+    d = load_design(write(tmp_path, "\n".join(on), "example-degraded.toml"))
+    assert len(d.stimuli) == 3 * 2 * 3 and d.stimuli[1].id == "aba_front_blur3"
+    assert [str(x) for x in d.stimuli[2].degradation] == ["mosaic:block=8"]
 
 
 def test_dry_run_lists_ids_and_invalid_designs_exit_1(tmp_path):

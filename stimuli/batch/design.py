@@ -23,13 +23,16 @@ from pathlib import Path
 from typing import Any
 
 from stimuli.batch.params import PARAMS, SAFE_PART, Bad, Context, params
+from stimuli.batch.sources import NONE, chain_of, check_wav, read_chains
 from stimuli.designs.stimulus import Settings
 from visemes.datafiles import DataTable, load_table
+from visemes.errors import LipstimError
 
-SECTIONS = ("experiment", "factors", "settings", "exclude", "naming", "outputs")
+SECTIONS = ("experiment", "factors", "settings", "degradations", "exclude", "naming", "outputs")
 SPEECH = ("consonant", "vowel", "text")  # design keys that build the input text
 PLACEHOLDER = re.compile(r"\{([^{}]*)\}")
-VIDEO_FORMATS = ("mp4",)  # render_stimulus writes H.264 MP4; add "webm" when it lands
+VIDEO_FORMATS = ("mp4",)  # every stimulus has its H.264 MP4; WebM is outputs.webm
+OUTPUTS = ("video", "webm", "frames", "audio", "trial_lists")
 RESERVED_IDS = ("batch-report", "batch-design")
 
 
@@ -50,6 +53,8 @@ class StimulusSpec:
     text: str
     levels: dict[str, Any]  # the factor levels of this stimulus (design keys -> values)
     settings: Settings
+    degradation: tuple = ()  # the Specs applied to the rendered video, in order; () for none
+    condition: str | None = None  # the degradation level's name (None when undegraded)
 
     @property
     def stem(self) -> str:
@@ -72,6 +77,7 @@ class Design:
     excluded: int
     video: str
     trial_lists: bool | dict  # False, True (hook defaults) or the hook's options
+    chains: dict = dataclasses.field(default_factory=dict)  # [degradations]: name -> Specs
 
 
 def _tokens(spec_values: Mapping[str, Any], index: int, total: int) -> dict[str, str]:
@@ -109,6 +115,7 @@ def _defaults(ctx: Context, fields: set[str]) -> dict[str, Any]:
                 out[p.key] = p.parse(getattr(base, p.field), ctx)
             except Bad:
                 continue
+    out["degradation"] = NONE
     return out
 
 
@@ -121,50 +128,65 @@ def _default_id(factors: dict[str, list], fixed: dict[str, Any]) -> str:
     return "_".join(parts)
 
 
-def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str]):
-    """``[outputs]`` -> (video format, Settings overrides, trial-list option)."""
-    allowed = ("video", "frames", "audio", "trial_lists", "degradations")
+def _check_trial_list_options(table: DataTable, options: Mapping[str, Any]) -> None:
+    from stimuli.batch import hooks
+
+    if (hooks.HOOK_MODULE, hooks.HOOK_FUNCTION) != hooks.DEFAULT_HOOK:
+        return  # another writer: its options are its own
+    for key, value in options.items():
+        where = f"outputs.trial_lists.{key}"
+        if key not in hooks.TRIAL_LIST_OPTIONS:
+            raise table.error(
+                where, f"unknown option; allowed: {', '.join(hooks.TRIAL_LIST_OPTIONS)}"
+            )
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise table.error(where, f"must be a whole number >= 0, got {value!r}")
+
+
+def _check_outputs(table: DataTable, outputs: Mapping[str, Any]):
+    """``[outputs]`` -> (video format, Settings overrides, audio switch, trial-list option).
+
+    The audio switch is True, False or None (not given: on when an audio file is given)."""
+    from stimuli.encode.frames import FORMATS
+
     for key in outputs:
-        if key not in allowed:
-            raise table.error(f"outputs.{key}", f"unknown output; allowed: {', '.join(allowed)}")
+        if key == "degradations":
+            raise table.error(
+                "outputs.degradations",
+                "degradations are a factor: write degradation = [...] under [factors] instead",
+            )
+        if key not in OUTPUTS:
+            raise table.error(f"outputs.{key}", f"unknown output; allowed: {', '.join(OUTPUTS)}")
     video = outputs.get("video", "mp4")
     if video not in VIDEO_FORMATS:
+        hint = " (for WebM write webm = true: it comes beside the MP4)" if video == "webm" else ""
         raise table.error(
             "outputs.video",
-            f"{video!r} is not supported by this version; allowed: {', '.join(VIDEO_FORMATS)}",
+            f"{video!r} is not supported; allowed: {', '.join(VIDEO_FORMATS)}{hint}",
         )
     overrides: dict[str, Any] = {}
+    webm = outputs.get("webm", False)
+    if not isinstance(webm, bool):
+        raise table.error("outputs.webm", f"must be true or false, got {webm!r}")
+    if webm:
+        overrides["webm"] = True
     frames = outputs.get("frames", False)
+    allowed = "false, true (png8), " + ", ".join(FORMATS)
     if frames is True or frames == "png":
-        overrides["frames"] = True
-    elif isinstance(frames, str) and frames:
-        if "frame_format" not in fields:
-            raise table.error(
-                "outputs.frames",
-                f'frame format {frames!r} is not supported by this version; allowed: false, true, "png"',
-            )
-        overrides.update(frames=True, frame_format=frames)
+        overrides["frames"] = "png8"
+    elif isinstance(frames, str) and frames in FORMATS:
+        overrides["frames"] = frames
     elif frames is not False:
-        raise table.error("outputs.frames", f'must be false, true or "png", got {frames!r}')
-    audio = outputs.get("audio", False)
-    if not isinstance(audio, bool):
+        raise table.error("outputs.frames", f"{frames!r} is not a frame format; allowed: {allowed}")
+    audio = outputs.get("audio")
+    if audio is not None and not isinstance(audio, bool):
         raise table.error("outputs.audio", f"must be true or false, got {audio!r}")
-    if audio:
-        if "audio" not in fields:
-            raise table.error(
-                "outputs.audio", "audio output is not supported by this version; set it to false"
-            )
-        overrides["audio"] = True
-    if "degradations" in outputs:
-        raise table.error(
-            "outputs.degradations",
-            "degradations are a factor: write degradation = [...] under [factors] instead",
-        )
     trial_lists = outputs.get("trial_lists", True)
     if not isinstance(trial_lists, bool | Mapping):
         raise table.error("outputs.trial_lists", "must be true, false or a table of options")
     if trial_lists is not True and trial_lists is not False:
         trial_lists = dict(trial_lists)
+        _check_trial_list_options(table, trial_lists)
     if outputs.get("trial_lists") not in (None, False):
         from stimuli.batch.hooks import trial_list_writer
 
@@ -174,7 +196,31 @@ def _check_outputs(table: DataTable, outputs: Mapping[str, Any], fields: set[str
                 "trial lists are not supported by this version (no "
                 "trial-list writer); remove the key or set it to false",
             )
-    return video, overrides, trial_lists
+    return video, overrides, audio, trial_lists
+
+
+def _check_audio(table: DataTable, factors, fixed, switch: bool | None) -> bool:
+    """Whether the design has audio; refuses contradictions (file and key cited)."""
+    given = "audio" in factors or "audio" in fixed
+    if switch is True and not given:
+        raise table.error(
+            "outputs.audio",
+            'audio = true needs a WAV file: write audio = "speech.wav" under [settings] '
+            "(or audio = [...] under [factors]); speech synthesis is not supported yet",
+        )
+    if switch is False and given:
+        raise table.error(
+            "outputs.audio", "is false but the design gives an audio file; remove one of them"
+        )
+    if not given:
+        for where, keys in (("factors", factors), ("settings", fixed)):
+            if "audio_offset_ms" in keys:
+                raise table.error(
+                    f"{where}.audio_offset_ms",
+                    'offsets need audio: write audio = "speech.wav" under [settings] (a mono '
+                    "16-bit WAV, relative to the design file)",
+                )
+    return given
 
 
 def _levels(table: DataTable, where: str, key: str, value: Any, ctx: Context) -> Any:
@@ -195,12 +241,13 @@ def load_design(path: str | Path) -> Design:
     table = load_table("stimuli.batch", path)
     raw = path.read_bytes() if path.is_file() else b""
     data = table.data
-    ctx = Context(path.resolve().parent)
     keys = params()
     fields = settings_fields()
     for section in data:
         if section not in SECTIONS:
             raise table.error(section, f"unknown section; allowed: {', '.join(SECTIONS)}")
+    chains = read_chains(table, data.get("degradations"))
+    ctx = Context(path.resolve().parent, chains)
     for section in ("experiment", "factors", "settings", "naming", "outputs"):
         if section in data and not isinstance(data[section], Mapping):
             raise table.error(section, "must be a table, e.g. [" + section + "]")
@@ -283,7 +330,14 @@ def load_design(path: str | Path) -> Design:
     for key, pattern in (("naming.id", id_pattern), ("naming.folder", folder_pattern)):
         if not isinstance(pattern, str):
             raise table.error(key, 'must be a string pattern such as "{vcv}_{view}"')
-    video, overrides, trial_lists = _check_outputs(table, data.get("outputs", {}), fields)
+    outputs = data.get("outputs", {})
+    if not isinstance(outputs, Mapping):
+        raise table.error("outputs", "must be a table, e.g. [outputs]")
+    video, overrides, audio_switch, trial_lists = _check_outputs(table, outputs)
+    _check_audio(table, factors, fixed, audio_switch)
+    audio_where = {fixed.get("audio"): "settings.audio"} if "audio" in fixed else {}
+    for i, level in enumerate(factors.get("audio", [])):
+        audio_where[level] = f"factors.audio[{i}]"
 
     defaults = _defaults(ctx, fields)
     combos = [
@@ -331,8 +385,18 @@ def load_design(path: str | Path) -> Design:
             vowel = values.get("vowel", "a")
             text = f"{vowel}/{values['consonant']}/{vowel}"
         settings_kwargs = {keys[k].field: v for k, v in values.items() if keys[k].field}
+        if "audio" in values and "{" in values["audio"]:  # a pattern: this stimulus's file
+            where = audio_where[values["audio"]]
+            wav = _fill(table, where, values["audio"], tokens)
+            try:
+                settings_kwargs["audio"] = check_wav(wav, ctx.base_dir)
+            except LipstimError as exc:
+                raise table.error(where, f"for {sid}: {exc}") from None
         settings = Settings(**{**settings_kwargs, **overrides})
-        stimuli.append(StimulusSpec(sid, folder, text, levels, settings))
+        level = values.get("degradation")
+        chain = chain_of(level, chains)
+        condition = level if chain else None
+        stimuli.append(StimulusSpec(sid, folder, text, levels, settings, chain, condition))
     return Design(
         origin=table.origin,
         sha256=hashlib.sha256(raw).hexdigest(),
@@ -345,6 +409,7 @@ def load_design(path: str | Path) -> Design:
         excluded=len(combos) - len(kept),
         video=video,
         trial_lists=trial_lists,
+        chains=chains,
     )
 
 

@@ -9,6 +9,10 @@ the list of every stimulus's sidecar dict, in design order, each with one extra 
 ``"batch"``: ``{"id", "stem", "levels", "files"}`` (``stem`` and ``files`` relative to
 ``out_dir``), so a trial-list writer knows each stimulus's factor levels and paths.
 ``options`` is the design's ``[outputs.trial_lists]`` table, if it is a table.
+
+The default writer adds the stimulus's ``id`` and one column per factor of the design (its
+level, as written in the design: ``64x48`` for a size) to every CSV and to each jsPsych
+trial's ``data``; the ``condition`` column is the degradation level (``intact`` for none).
 """
 
 from __future__ import annotations
@@ -20,7 +24,15 @@ from pathlib import Path
 
 HOOK_MODULE = "stimuli.batch.hooks"
 HOOK_FUNCTION = "write_set_trial_lists"
+DEFAULT_HOOK = ("stimuli.batch.hooks", "write_set_trial_lists")
 TRIAL_LIST_OPTIONS = ("lists", "seed")
+
+
+def level_text(value) -> str | int | float:
+    """A factor level as a trial-list cell: ``[64, 48]`` -> ``64x48``, 1.5 -> 1.5."""
+    if isinstance(value, list | tuple):
+        return "x".join(map(str, value))
+    return value
 
 
 def write_set_trial_lists(out_dir: Path, sidecars: list[dict], **options) -> None:
@@ -35,7 +47,11 @@ def write_set_trial_lists(out_dir: Path, sidecars: list[dict], **options) -> Non
             f"valid: {', '.join(TRIAL_LIST_OPTIONS)}"
         )
     stimuli = [load_stimulus(Path(out_dir) / f"{s['batch']['stem']}.json") for s in sidecars]
-    write_trial_lists(stimuli, out_dir, **options)
+    columns = [
+        {"id": s["batch"]["id"]} | {k: level_text(v) for k, v in s["batch"]["levels"].items()}
+        for s in sidecars
+    ]
+    write_trial_lists(stimuli, out_dir, columns=columns, **options)
 
 
 def trial_list_writer() -> Callable | None:

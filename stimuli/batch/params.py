@@ -2,7 +2,9 @@
 
 :data:`PARAMS` is the one table from a design key (a factor, or a fixed setting) to a
 :class:`~stimuli.designs.stimulus.Settings` field.  To support a new setting in design files,
-add one :class:`Param` row here.  A key whose field this version's ``Settings`` lacks is
+add one :class:`Param` row here.  Keys with no field build the input text (consonant, vowel,
+text) or, for ``degradation``, the chain applied to the rendered video afterwards
+(:mod:`stimuli.batch.sources`).  A key whose field this version's ``Settings`` lacks is
 accepted by the schema and refused, when used, with "not supported by this version".
 """
 
@@ -11,7 +13,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -39,9 +41,11 @@ class Bad(ValueError):
 
 @dataclass(frozen=True)
 class Context:
-    """What a value parser may need: the design file's folder (for relative face paths)."""
+    """What a value parser may need: the design file's folder (for relative face and audio
+    paths) and the degradation chains named under ``[degradations]``."""
 
     base_dir: Path
+    degradations: dict = field(default_factory=dict)  # name -> tuple of Specs
 
 
 @dataclass(frozen=True)
@@ -159,11 +163,26 @@ def _offset(value, ctx):
     return _number(value, -10000, 10000)
 
 
-def _name(value, ctx):
-    text = _string(value)
-    if not SAFE_PART.match(text):
-        raise Bad(f"{text!r} must be a name of letters, digits and . _ + -")
-    return text
+def _lead(value, ctx):
+    return float(_number(value, 0, 60000))
+
+
+def _webm_crf(value, ctx):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise Bad(f"must be an integer 0..63, got {value!r}")
+    return int(_number(value, 0, 63))
+
+
+def _audio(value, ctx):
+    from stimuli.batch.sources import parse_audio
+
+    return parse_audio(_string(value), ctx.base_dir)
+
+
+def _degradation(value, ctx):
+    from stimuli.batch.sources import parse_degradation
+
+    return parse_degradation(_string(value), ctx.degradations)
 
 
 def _face(value, ctx):
@@ -216,12 +235,16 @@ PARAMS: tuple[Param, ...] = (
     Param("fps", "fps", _fps, _fps_token, "{fps}fps"),
     Param("rate", "rate", _rate, _plain, "rate{rate}"),
     Param("size", "size", _size, lambda s: f"{s[0]}x{s[1]}", "{size}"),
+    Param("lead_in_ms", "lead_in_ms", _lead, _plain, "lead{lead_in_ms}ms"),
+    Param("lead_out_ms", "lead_out_ms", _lead, _plain, "tail{lead_out_ms}ms"),
+    Param("audio", "audio", _audio, lambda a: Path(a).stem, "{audio}"),
     Param("audio_offset_ms", "audio_offset_ms", _offset, _plain, "av{audio_offset_ms}ms"),
-    Param("degradation", "degradation", _name, str, "{degradation}"),
+    Param("degradation", None, _degradation, str, "{degradation}"),
     Param("face", "face", _face, _face_token, "{face}"),
     Param("method", "method", _method, str, "{method}"),
     Param("crf", "crf", _crf, str, "crf{crf}"),
     Param("preset", "preset", _preset, str, "{preset}"),
+    Param("webm_crf", "webm_crf", _webm_crf, str, "vp9crf{webm_crf}"),
 )
 
 

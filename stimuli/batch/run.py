@@ -10,7 +10,6 @@ summary.  A failing stimulus is reported and the others go on.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -24,59 +23,14 @@ from typing import TextIO
 from stimuli.batch.design import Design, StimulusSpec
 from stimuli.batch.folder import BatchFolder
 from stimuli.batch.hooks import run_trial_list_hook
-from stimuli.batch.worker import Task, face_digest, render_task, worker_env
+from stimuli.batch.tasks import make_tasks, stimulus_hashes
+from stimuli.batch.worker import NOT_KEPT, render_task, worker_env
 from stimuli.encode.files import write_atomic
 from visemes.errors import LipstimError
 
-HASH_FORMAT = "lipstim-batch-input/1"
 REPORT_FORMAT = "lipstim-batch-report/1"
 REPORT_NAME = "batch-report.json"
 DESIGN_COPY = "batch-design.toml"
-
-
-def input_hash(spec: StimulusSpec, face_sha256: str, versions: dict) -> str:
-    """sha256 of everything that determines a stimulus's files.
-
-    The OpenGL platform choice (``gl``) is left out: it changes how, not what, is drawn
-    (the default anti-aliasing is byte-identical on EGL and OSMesa).
-    """
-    settings = dataclasses.asdict(spec.settings)
-    settings.pop("gl", None)
-    payload = {
-        "format": HASH_FORMAT,
-        "stem": spec.stem,
-        "text": spec.text,
-        "settings": settings,
-        "face_sha256": face_sha256,
-        "software": versions,
-    }
-    blob = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=list)
-    return hashlib.sha256(blob.encode("utf-8")).hexdigest()
-
-
-def make_tasks(
-    design: Design, versions: dict, gl: str | None = None, staging: str | None = None
-) -> list[Task]:
-    """One :class:`Task` per stimulus of the design, in design order."""
-    digests: dict[str, str] = {}
-    tasks = []
-    for spec in design.stimuli:
-        face = spec.settings.face
-        if face not in digests:
-            digests[face] = face_digest(face)
-        settings = dataclasses.replace(spec.settings, gl=gl)
-        tasks.append(
-            Task(
-                id=spec.id,
-                text=spec.text,
-                settings=settings,
-                hash=input_hash(spec, digests[face], versions),
-                face_digest=digests[face],
-                versions=versions,
-                staging=staging,
-            )
-        )
-    return tasks
 
 
 def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
@@ -115,12 +69,12 @@ def finished_flags(design: Design, out_dir: str | Path) -> list[bool]:
     from stimuli.designs.stimulus import software_versions
 
     folder = BatchFolder(out_dir)
-    return [folder.finished(t.id, t.hash) for t in make_tasks(design, software_versions())]
+    hashes, _, _ = stimulus_hashes(design, software_versions())
+    return [folder.finished(s.id, h) for s, h in zip(design.stimuli, hashes, strict=True)]
 
 
-def _store(folder: BatchFolder, spec: StimulusSpec, task: Task, result: dict) -> list[str]:
-    """Check a worker's files against its own sidecar, then write them into place."""
-    files = result["files"]
+def _store(folder: BatchFolder, spec: StimulusSpec, input_hash: str, files: dict) -> list[str]:
+    """Check a worker's files against their own sidecar, then write them into place."""
     sidecar_name = f"{spec.id}.json"
     if sidecar_name not in files:
         raise LipstimError(f"the worker returned no sidecar {sidecar_name}")
@@ -129,7 +83,7 @@ def _store(folder: BatchFolder, spec: StimulusSpec, task: Task, result: dict) ->
         if name not in files or hashlib.sha256(files[name]).hexdigest() != digest:
             raise LipstimError(f"{name} arrived damaged or not at all (sha256 differs)")
     info = {"text": spec.text, "levels": {k: _show(v) for k, v in spec.levels.items()}}
-    return sorted(folder.write_stimulus(spec.id, spec.stem, task.hash, files, info))
+    return sorted(folder.write_stimulus(spec.id, spec.stem, input_hash, files, info))
 
 
 def run_batch(
@@ -171,65 +125,55 @@ def run_batch(
         write_atomic(out_dir / DESIGN_COPY, design.raw)
         versions = software_versions()
         staging = None if dask else str(folder.staging)
-        tasks = make_tasks(design, versions, gl=gl, staging=staging)
+        hashes, found, digests = stimulus_hashes(design, versions)
         outcomes: list[dict] = [
-            {"id": s.id, "stem": s.stem, "text": s.text, "levels": s.levels, "hash": t.hash}
-            for s, t in zip(design.stimuli, tasks, strict=True)
+            {"id": s.id, "stem": s.stem, "text": s.text, "levels": s.levels, "hash": h}
+            | _inputs(s, d)
+            for s, h, d in zip(design.stimuli, hashes, digests, strict=True)
         ]
-        todo = []
-        for i, task in enumerate(tasks):
-            if not force and folder.finished(task.id, task.hash):
+        todo = set()
+        for i, spec in enumerate(design.stimuli):
+            if not force and folder.finished(spec.id, hashes[i]):
                 outcomes[i]["status"] = "skipped"
             else:
                 outcomes[i]["status"] = "interrupted"  # until its result arrives
-                todo.append(i)
-        n_workers = min(workers or os.cpu_count() or 1, len(todo))
+                todo.add(i)
+        work = make_tasks(design, versions, todo, hashes, found, digests, folder, gl, staging)
+        tasks = [task for task, _ in work]
+        n_workers = min(workers or os.cpu_count() or 1, len(tasks))
         backend = (
             {"kind": "dask", "address": dask} if dask else {"kind": "local", "workers": n_workers}
         )
         bar = _bar(len(todo), quiet)
         interrupted = False
         results = None
+        renders = 0  # renders run (a degraded version reuses its stimulus's render)
         try:
             if not todo:
                 results = iter(())
             elif dask:
                 from stimuli.batch.cluster import dask_results
 
-                results = dask_results([tasks[i] for i in todo], dask)
+                results = dask_results(tasks, dask)
             else:
                 from stimuli.batch.pool import run_pool
 
                 results = run_pool(
-                    render_task,
-                    [tasks[i] for i in todo],
-                    n_workers,
-                    start_method,
-                    env=worker_env(n_workers),
+                    render_task, tasks, n_workers, start_method, env=worker_env(n_workers)
                 )
             for j, result in results:
-                i = todo[j]
-                outcome = outcomes[i]
-                outcome.update(seconds=result.get("seconds"), worker=result.get("worker"))
-                if result.get("worker_crashes"):  # its first worker died; a fresh one made it
-                    outcome["worker_crashes"] = result["worker_crashes"]
-                if result.get("ok"):
-                    try:
-                        outcome["files"] = _store(folder, design.stimuli[i], tasks[i], result)
-                        outcome["status"] = "rendered"
-                    except (LipstimError, OSError, ValueError) as exc:
-                        outcome.update(status="failed", error=f"writing its files: {exc}")
-                else:
-                    outcome.update(status="failed", error=result.get("error"))
-                    if result.get("traceback"):
-                        outcome["traceback"] = result["traceback"]
-                if bar is not None:
-                    bar.update(1)
-                    failed = sum(o["status"] == "failed" for o in outcomes)
-                    if failed:
-                        bar.set_postfix(failed=failed)
-                if on_result is not None:
-                    on_result(outcome)
+                task, indices = work[j]
+                renders += result.get("source") == "rendered"
+                for i in indices:
+                    outcome = outcomes[i]
+                    _settle(folder, design.stimuli[i], hashes[i], task, result, outcome)
+                    if bar is not None:
+                        bar.update(1)
+                        failed = sum(o["status"] == "failed" for o in outcomes)
+                        if failed:
+                            bar.set_postfix(failed=failed)
+                    if on_result is not None:
+                        on_result(outcome)
         except KeyboardInterrupt:
             interrupted = True
             raise
@@ -260,6 +204,7 @@ def run_batch(
                 "started": started_at,
                 "seconds": round(time.perf_counter() - started, 3),
                 "counts": counts,
+                "renders": renders,
                 "ok": counts["failed"] == 0
                 and counts["interrupted"] == 0
                 and not hook.startswith("failed"),
@@ -271,6 +216,39 @@ def run_batch(
         for line in summary_lines(report, design, out_dir):
             print(line, file=stdout)
     return report
+
+
+def _inputs(spec: StimulusSpec, digests: dict) -> dict:
+    """The report's record of a stimulus's input files (face, and audio with its sha256)."""
+    out = {"inputs": {"face": {"name": spec.settings.face, "sha256": digests["face"]}}}
+    if digests.get("audio") is not None:
+        out["inputs"]["audio"] = {"path": str(spec.settings.audio), "sha256": digests["audio"]}
+    return out
+
+
+def _settle(folder, spec: StimulusSpec, input_hash: str, task, result: dict, outcome: dict):
+    """Store one stimulus of a task's result (or record its failure) in ``outcome``."""
+    member = result.get("members", {}).get(spec.id, result)
+    outcome.update(
+        seconds=member.get("seconds", result.get("seconds")), worker=result.get("worker")
+    )
+    if result.get("worker_crashes"):  # its first worker died; a fresh one made it
+        outcome["worker_crashes"] = result["worker_crashes"]
+    if spec.degradation:
+        outcome["degraded_from"] = {
+            "stem": task.source_stem or NOT_KEPT,
+            "video": result.get("source", "not made"),  # rendered in this task, or finished
+        }
+    if member.get("ok"):
+        try:
+            outcome["files"] = _store(folder, spec, input_hash, member["files"])
+            outcome["status"] = "rendered"
+        except (LipstimError, OSError, ValueError) as exc:
+            outcome.update(status="failed", error=f"writing its files: {exc}")
+    else:
+        outcome.update(status="failed", error=member.get("error"))
+        if member.get("traceback"):
+            outcome["traceback"] = member["traceback"]
 
 
 def _jsonable(value):
@@ -321,6 +299,13 @@ def summary_lines(report: dict, design: Design, out_dir: Path) -> list[str]:
         f"  skipped   {c['skipped']:>5}   finished before, inputs unchanged",
         f"  failed    {c['failed']:>5}",
     ]
+    degraded = sum(o["status"] == "rendered" and "degraded_from" in o for o in report["stimuli"])
+    if degraded:
+        lines.insert(
+            2,
+            f"    of them {degraded} degraded version(s), made from {report['renders']} render(s) "
+            "of their stimuli",
+        )
     if c["interrupted"]:
         lines.append(f"  not run   {c['interrupted']:>5}")
     lines.append(f"  total     {len(design.stimuli):>5}   in {report['seconds']:.1f} s")

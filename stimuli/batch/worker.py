@@ -1,7 +1,12 @@
 """Rendering one batch task in a worker process, returning its files' bytes.
 
-The same :func:`render_task` runs in a local pool process and on a Dask worker.  It renders
-into a private scratch folder, reads every file back and deletes the folder: the files travel
+The same :func:`render_task` runs in a local pool process and on a Dask worker.  A task is
+one render and every stimulus made from it: the rendered stimulus itself (when the design has
+it, the ``none`` degradation level) and each degraded version
+(:func:`stimuli.designs.degrade_video.degrade_video` on the rendered video, with the same
+audio placed again).  So a stimulus is rendered once however many degradations it gets; when
+it was finished before, the client sends its files and nothing is rendered.  The worker works
+in a private scratch folder, reads every file back and deletes the folder: the files travel
 to the process that holds the output folder's lock, which alone writes them (atomically) into
 place.  So workers need no disk shared with the client, and a local run and a Dask run
 produce the same bytes.
@@ -10,12 +15,14 @@ produce the same bytes.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import socket
 import tempfile
 import time
 import traceback
 from dataclasses import dataclass
+from fractions import Fraction
 from importlib import resources
 from pathlib import Path
 
@@ -24,16 +31,33 @@ from visemes.errors import LipstimError
 
 
 @dataclass(frozen=True)
-class Task:
-    """One stimulus to render, with what the result must match."""
+class Member:
+    """One stimulus a task makes: the rendered stimulus itself, or a degraded version of it."""
 
     id: str
+    stem: str  # folder/id below the output folder
+    hash: str  # the input hash its finished marker will record
+    degradation: tuple = ()  # Specs applied to the rendered video; () for the stimulus itself
+    condition: str | None = None  # the degradation level (its sidecar's condition)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One render and the stimuli made from it: every stimulus of the design with this text
+    and these settings, which differ only in their degradation (the unfinished ones)."""
+
+    id: str  # the first member's id (for messages and Dask keys)
     text: str
     settings: Settings
-    hash: str  # the input hash the finished marker will record
-    face_digest: str  # sha256 of the face table the hash was computed with
+    members: tuple[Member, ...]
+    digests: dict  # sha256 the hash was computed with: {"face": ..., "audio": ... or None}
     versions: dict  # software versions the hash was computed with
+    source_stem: str | None = None  # the design's undegraded stimulus of this group, if any
+    source_files: dict | None = None  # its finished files (mp4, sidecar, tracks, TextGrid)
     staging: str | None = None  # scratch folder root (None: the system's temporary folder)
+
+
+NOT_KEPT = "not kept (the design has no undegraded level of this stimulus)"
 
 
 def worker_env(n_workers: int) -> dict[str, str]:
@@ -69,74 +93,169 @@ def _memory() -> tuple[float, float]:
     return round(rss, 1), round(peak, 1)
 
 
-def _collect(folder: Path) -> dict[str, bytes]:
-    files = {}
-    for path in sorted(folder.rglob("*")):
+def _collect(sidecar_path: Path) -> dict[str, bytes]:
+    """A stimulus's files as its sidecar lists them, with the sidecar, by path relative to
+    its folder (``aba.mp4``, ``aba_frames/aba_00000.png``, ``aba.json``)."""
+    folder = sidecar_path.parent
+    sidecar = json.loads(sidecar_path.read_bytes())
+    names = [*sidecar.get("sha256", {}), sidecar_path.name]
+    return {name: (folder / name).read_bytes() for name in names}
+
+
+def _no_partial_files(folder: Path) -> None:
+    for path in folder.rglob(".*"):
         if path.is_file():
-            if path.name.startswith("."):
-                raise LipstimError(f"a partial file {path.name} was left by the renderer")
-            files[path.relative_to(folder).as_posix()] = path.read_bytes()
-    return files
+            raise LipstimError(f"a partial file {path.name} was left by the renderer")
+
+
+def _check_inputs(task: Task, worker: dict, state: dict) -> None:
+    """The worker's software and input files must be those the client hashed."""
+    from stimuli.designs.stimulus import software_versions
+
+    versions = state.get("versions")
+    if versions is None:
+        versions = state["versions"] = software_versions()
+    if versions != task.versions:
+        differ = sorted(
+            k for k in set(versions) | set(task.versions) if versions.get(k) != task.versions.get(k)
+        )
+        raise LipstimError(
+            f"worker {worker['host']} has other software than the client ("
+            + "; ".join(
+                f"{k}: {versions.get(k)} here, {task.versions.get(k)} there" for k in differ
+            )
+            + "); install the same versions on every worker"
+        )
+    audio = task.settings.audio
+    if audio is not None and task.digests.get("audio") is not None:
+        key = ("audio", str(audio), task.digests["audio"])
+        if key not in state.setdefault("checked", set()):
+            from stimuli.batch.sources import file_sha256
+
+            if not Path(audio).is_file() or file_sha256(audio) != task.digests["audio"]:
+                raise LipstimError(
+                    f"audio {audio} on worker {worker['host']} is missing or differs from the "
+                    "client's; give every worker the same WAV file at the same path"
+                )
+            state["checked"].add(key)
+
+
+def _face(task: Task, worker: dict, state: dict):
+    from stimuli.face.face import load_face
+
+    faces = state.setdefault("faces", {})
+    key = (task.settings.face, task.digests["face"])
+    if key not in faces:
+        if face_digest(task.settings.face) != task.digests["face"]:
+            raise LipstimError(
+                f"face {task.settings.face} on worker {worker['host']} differs from the "
+                "client's; give every worker the same face file"
+            )
+        faces[key] = load_face(task.settings.face)
+    return faces[key]
+
+
+def placed_audio(settings: Settings, sidecar: dict):
+    """The stimulus's audio placed on its timeline again, ``(int16 samples, rate)``, exactly as
+    :func:`~stimuli.designs.stimulus.render_stimulus` placed it (checked against its sidecar),
+    or None without audio.  A degraded version gets the same audio."""
+    if settings.audio is None:
+        return None
+    from stimuli.encode.audio import place_audio, read_wav
+
+    samples, record = place_audio(
+        read_wav(settings.audio),
+        sidecar["frame_count"],
+        Fraction(sidecar["fps"]),
+        settings.audio_offset_ms,
+        sidecar["lead_in_frames"],
+    )
+    rendered = sidecar.get("audio") or {}
+    if any(rendered.get(k) != v for k, v in record.items()):
+        raise LipstimError("the audio placed for the degraded copy differs from the rendered one")
+    return samples, record["rate_hz"]
+
+
+def _failure(exc: BaseException) -> dict:
+    message = str(exc) if isinstance(exc, LipstimError) else f"{type(exc).__name__}: {exc}"
+    return {
+        "ok": False,
+        "error": " ".join(message.split()) or type(exc).__name__,
+        "traceback": traceback.format_exc(),
+    }
+
+
+def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
+    """Render (or unpack) the task's stimulus, degrade it for each member; -> member results."""
+    from stimuli.designs.degrade_video import degrade_video
+    from stimuli.designs.stimulus import render_stimulus
+
+    root = tmp / "set"  # laid out like the output folder, so relative paths hold there too
+    results: dict[str, dict] = {}
+    s = task.settings
+    start = time.perf_counter()
+    if task.source_files is not None:  # finished before: degrade its files, do not render
+        source = root / f"{task.source_stem}.mp4"
+        source.parent.mkdir(parents=True, exist_ok=True)
+        for name, data in task.source_files.items():
+            (source.parent / name).write_bytes(data)
+        how = "finished"
+    else:
+        source = root / f"{task.source_stem}.mp4" if task.source_stem else None
+        source = source or tmp / "not-kept" / f"{task.id}.mp4"
+        render_stimulus(task.text, source, s, face=_face(task, worker, state))
+        how = "rendered"
+    sidecar_path = source.with_suffix(".json")
+    for m in task.members:
+        if not m.degradation:
+            results[m.id] = {"ok": True, "files": _collect(sidecar_path)}
+            results[m.id]["seconds"] = round(time.perf_counter() - start, 3)
+    audio = placed_audio(s, json.loads(sidecar_path.read_bytes()))
+    for m in task.members:
+        if not m.degradation:
+            continue
+        t0 = time.perf_counter()
+        out = root / f"{m.stem}.mp4"
+        try:
+            degrade_video(
+                source, out, m.degradation, condition=m.condition, crf=s.crf, preset=s.preset,
+                webm=out.with_suffix(".webm") if s.webm else None, webm_crf=s.webm_crf,
+                audio=audio, audio_codec=s.audio_codec,
+                source_label=None if task.source_stem else NOT_KEPT,
+            )  # fmt: skip
+            results[m.id] = {"ok": True, "files": _collect(out.with_suffix(".json"))}
+        except Exception as exc:  # one failing degradation must not stop the others
+            results[m.id] = _failure(exc)
+        results[m.id]["seconds"] = round(time.perf_counter() - t0, 3)
+    _no_partial_files(tmp)
+    return results, how
 
 
 def render_task(task: Task, state: dict) -> dict:
-    """Render ``task``; never raises.  ``state`` is this worker's cache (faces, versions).
+    """Make ``task``'s stimuli; never raises.  ``state`` is this worker's cache (faces,
+    versions).
 
-    Returns ``{"ok", "id", "files": {relative path: bytes}, "seconds", "worker", ...}``, or
-    with ``ok`` false, ``error`` (one line) and ``traceback``.
+    Returns ``{"ok", "id", "members": {id: {"ok", "files": {relative path: bytes},
+    "seconds"} or {"ok": False, "error", "traceback"}}, "source", "seconds", "worker"}``; or,
+    when the render itself failed, ``ok`` false with ``error`` (one line) and ``traceback``.
     """
-    from stimuli.designs.stimulus import render_stimulus, software_versions
-    from stimuli.face.face import load_face
-
     start = time.perf_counter()
     worker = {"host": socket.gethostname(), "pid": os.getpid()}
     try:
-        versions = state.get("versions")
-        if versions is None:
-            versions = state["versions"] = software_versions()
-        if versions != task.versions:
-            differ = sorted(
-                k
-                for k in set(versions) | set(task.versions)
-                if versions.get(k) != task.versions.get(k)
-            )
-            raise LipstimError(
-                f"worker {worker['host']} has other software than the client ("
-                + "; ".join(
-                    f"{k}: {versions.get(k)} here, {task.versions.get(k)} there" for k in differ
-                )
-                + "); install the same versions on every worker"
-            )
-        faces = state.setdefault("faces", {})
-        key = (task.settings.face, task.face_digest)
-        if key not in faces:
-            if face_digest(task.settings.face) != task.face_digest:
-                raise LipstimError(
-                    f"face {task.settings.face} on worker {worker['host']} differs from the "
-                    "client's; give every worker the same face file"
-                )
-            faces[key] = load_face(task.settings.face)
+        _check_inputs(task, worker, state)
         if task.staging:
             Path(task.staging).mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix=f"{task.id}.", dir=task.staging) as tmp:
-            render_stimulus(task.text, Path(tmp) / f"{task.id}.mp4", task.settings, face=faces[key])
-            files = _collect(Path(tmp))
-        rss, peak = _memory()
-        return {
-            "ok": True,
+            members, how = _make(task, Path(tmp), state, worker)
+        result = {
+            "ok": all(r["ok"] for r in members.values()),
             "id": task.id,
-            "files": files,
-            "seconds": round(time.perf_counter() - start, 3),
-            "worker": {**worker, "rss_mb": rss, "peak_rss_mb": peak},
+            "members": members,
+            "source": how,
         }
     except Exception as exc:  # a failing stimulus must not stop the others
-        rss, peak = _memory()
-        message = str(exc) if isinstance(exc, LipstimError) else f"{type(exc).__name__}: {exc}"
-        return {
-            "ok": False,
-            "id": task.id,
-            "error": " ".join(message.split()) or type(exc).__name__,
-            "traceback": traceback.format_exc(),
-            "seconds": round(time.perf_counter() - start, 3),
-            "worker": {**worker, "rss_mb": rss, "peak_rss_mb": peak},
-        }
+        result = {"id": task.id, **_failure(exc)}
+    rss, peak = _memory()
+    result["seconds"] = round(time.perf_counter() - start, 3)
+    result["worker"] = {**worker, "rss_mb": rss, "peak_rss_mb": peak}
+    return result

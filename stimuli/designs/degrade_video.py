@@ -14,8 +14,12 @@ framing for ``auto`` parameters (face width, mouth box).
 
 :func:`equalise_set` matches mean luminance and RMS contrast across a whole set.
 
-Audio is not carried over yet: a degraded video has no audio stream, and its sidecar says
-so (``audio: "not carried"``) when the input had one.
+The input's audio is not decoded and carried over: a degraded video has no audio stream, and
+its sidecar says so (``audio: "not carried"``) when the input had one, unless the caller
+gives the placed samples again (``audio=``, as :mod:`stimuli.batch` does from the stimulus's
+WAV), which are then muxed like :func:`stimuli.designs.stimulus.render_stimulus` muxes them.
+``webm=`` also writes a VP9 WebM of the degraded frames.  The input's PNG/EXR frames are not
+degraded: the output's sidecar lists no frames.
 """
 
 from __future__ import annotations
@@ -82,6 +86,11 @@ def degrade_video(
     crf: int | None = None,
     preset: str = "medium",
     source_stats: tuple[float, float] | None = None,
+    webm: str | Path | None = None,
+    webm_crf: int = 31,
+    audio: tuple[np.ndarray, int] | None = None,
+    audio_codec: str = "aac",
+    source_label: str | None = None,
 ) -> dict:
     """Degrade one video; returns the output's sidecar (also written as ``OUT.json``).
 
@@ -95,6 +104,12 @@ def degrade_video(
     crf, preset : H.264 settings (default: the input sidecar's crf, else 18; ``medium``).
     source_stats : (mean, rms) a per-stimulus ``equalise`` maps from (default: measured here
         in a first pass over the video).
+    webm, webm_crf : also write this ``.webm`` (VP9 at ``webm_crf``, 0..63; Opus audio).
+    audio, audio_codec : ``(int16 samples, rate)`` placed on the video's timeline
+        (:func:`stimuli.encode.audio.place_audio`) to mux into the output(s), with ``aac`` or
+        ``flac`` in the MP4; the input sidecar's ``audio`` record is then kept.
+    source_label : what ``derived_from.video`` records instead of the input's path relative
+        to the output (for an input that is not kept).
     """
     in_mp4, out_mp4 = Path(in_mp4), Path(out_mp4)
     if out_mp4.suffix.lower() != ".mp4":
@@ -123,7 +138,11 @@ def degrade_video(
         crf = int((source or {}).get("encoding", {}).get("crf", 18))
     lum = []
     count = 0
-    with VideoWriter(out_mp4, chain.out_size, fps, crf=crf, preset=preset) as video:
+    webm = Path(webm) if webm is not None else None
+    with VideoWriter(
+        out_mp4, chain.out_size, fps, crf=crf, preset=preset, webm=webm, webm_crf=webm_crf,
+        audio=audio, audio_codec=audio_codec,
+    ) as video:  # fmt: skip
         for n, frame in enumerate(iter_frames(in_mp4)):
             out = chain.apply(frame, n)
             lum.append(round(float(luminance(to_linear(out, TRANSFER)).mean()), 6))
@@ -133,10 +152,15 @@ def degrade_video(
         raise LipstimError(
             f"{in_mp4}: decoded {count} frames, the container says {info.frame_count}"
         )
-    return _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, crf, info)
+    extra = {"webm": webm, "audio": audio, "source_label": source_label}
+    if webm is not None:
+        extra["webm_encoding"] = video.targets[1].describe()
+    return _write_sidecar(
+        in_mp4, out_mp4, source, chain, fps, count, lum, condition, crf, info, extra
+    )
 
 
-def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, crf, info):
+def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, crf, info, extra):
     stem = out_mp4.with_suffix("")
     record = {
         "degradations": chain.records(),
@@ -144,8 +168,10 @@ def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, c
         "frame_size": {"width": chain.out_size[0], "height": chain.out_size[1]},
     }
     rel = os.path.relpath(in_mp4.resolve(), out_mp4.parent.resolve())
-    derived = {"video": Path(rel).as_posix(), "sha256": sha256(in_mp4)}
+    derived = {"video": extra["source_label"] or Path(rel).as_posix(), "sha256": sha256(in_mp4)}
     files = {"video": out_mp4.name}
+    if extra["webm"] is not None:
+        files["webm"] = extra["webm"].name
     if source is not None:
         sidecar = dict(source)
         for key in ("tracks", "textgrid"):
@@ -175,7 +201,15 @@ def _write_sidecar(in_mp4, out_mp4, source, chain, fps, count, lum, condition, c
     )
     sidecar.setdefault("encoding", {})
     sidecar["encoding"] = {**sidecar["encoding"], "crf": crf, "transfer": TRANSFER}
-    if info.has_audio:
+    sidecar.pop("frames", None)  # the input's frames are not degraded
+    sidecar["encoding"].pop("frames", None)
+    sidecar["encoding"].pop("webm", None)
+    if extra["webm"] is not None:
+        sidecar["encoding"]["webm"] = {"transfer": TRANSFER, **extra["webm_encoding"]}
+    if extra["audio"] is not None and not isinstance(sidecar.get("audio"), dict):
+        samples, rate = extra["audio"]
+        sidecar["audio"] = {"rate_hz": int(rate), "samples": len(samples), "source": "samples"}
+    elif extra["audio"] is None and info.has_audio:
         sidecar["audio"] = "not carried (degrade_video does not re-mux audio yet)"
         sidecar.pop("audio_offset_ms", None)
     sidecar["files"] = files

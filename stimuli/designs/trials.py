@@ -16,6 +16,10 @@ For a folder ``DIR`` of stimuli it writes, atomically:
 * optionally ``DIR/lists/list_NN.csv`` and ``list_NN.json``: counterbalanced orders
   (:func:`counterbalanced_orders`), and ``DIR/lists/lists.json`` saying how they were made.
 
+A caller may add columns of its own per stimulus (``columns=``; ``lipstim batch`` adds the
+stimulus id and its factor levels): they follow the standard columns in every CSV and are
+added to each jsPsych trial's ``data``.
+
 Every path in every one of these files is relative to ``DIR`` (the lists' too), so an
 experiment placed in ``DIR`` can use any of them as they are.
 """
@@ -228,12 +232,33 @@ def _choices(stimuli: Sequence[Stimulus]):
     return "ALL_KEYS"
 
 
-def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
-    """The jsPsych description: a preload trial and one video trial per stimulus."""
+def _extra(stimuli: Sequence[Stimulus], columns) -> list[dict]:
+    if columns is None:
+        return [{} for _ in stimuli]
+    extra = [dict(c) for c in columns]
+    if len(extra) != len(stimuli):
+        raise LipstimError(f"{len(extra)} rows of extra columns for {len(stimuli)} stimuli")
+    for c in extra:
+        if "stimulus" in c:
+            raise LipstimError("an extra trial-list column may not be named 'stimulus'")
+    return extra
+
+
+def _columns(standard: Sequence[str], extra: list[dict]) -> tuple[str, ...]:
+    names = dict.fromkeys(k for row in extra for k in row)
+    return (*standard, *(k for k in names if k not in standard))
+
+
+def jspsych_timeline(
+    stimuli: Sequence[Stimulus], base: Path, columns: Sequence[dict] | None = None
+) -> dict:
+    """The jsPsych description: a preload trial and one video trial per stimulus
+    (``columns``: extra data per stimulus, as in :func:`write_trial_lists`)."""
     choices = _choices(stimuli)
+    extra = _extra(stimuli, columns)
     trials = []
-    for s in stimuli:
-        row = condition_row(s, base)
+    for s, more in zip(stimuli, extra, strict=True):
+        row = condition_row(s, base) | more
         size = s.sidecar.get("frame_size", s.sidecar.get("render", {}))
         trial = {
             "type": "video-keyboard-response",
@@ -244,7 +269,8 @@ def jspsych_timeline(stimuli: Sequence[Stimulus], base: Path) -> dict:
             "response_allowed_while_playing": True,
             "trial_ends_after_video": False,
             "data": {k: row[k] for k in CONDITION_COLUMNS if k != "correct_response"}
-            | {"correct_response": row["correct_response"]},
+            | {"correct_response": row["correct_response"]}
+            | more,
         }
         if size.get("width") and size.get("height"):
             trial["width"], trial["height"] = int(size["width"]), int(size["height"])
@@ -305,14 +331,24 @@ def counterbalanced_orders(n_items: int, n_lists: int, seed: int = 0) -> list[li
 
 
 def write_trial_lists(
-    stimuli: Sequence[Stimulus], out_dir: str | Path, lists: int = 0, seed: int = 0
+    stimuli: Sequence[Stimulus],
+    out_dir: str | Path,
+    lists: int = 0,
+    seed: int = 0,
+    columns: Sequence[dict] | None = None,
 ) -> dict[str, Path]:
     """Write conditions.csv, timeline.json, stimuli.csv (and ``lists`` counterbalanced lists
     under ``lists/``) into ``out_dir``; paths inside are relative to ``out_dir``.  Returns
-    what was written, by name."""
+    what was written, by name.
+
+    ``columns``: one dict per stimulus, in order, of extra columns (name -> value), written
+    after the standard columns of every CSV and added to each jsPsych trial's ``data``; a
+    name that is already a column sets that column's value.
+    """
     base = Path(out_dir)
     if not stimuli:
         raise LipstimError(f"no stimuli for the trial lists in {base}")
+    extra = _extra(stimuli, columns)
     base.mkdir(parents=True, exist_ok=True)
     seen = {}
     for s in stimuli:
@@ -320,15 +356,15 @@ def write_trial_lists(
         if key in seen:
             raise LipstimError(f"{s.sidecar_path} and {seen[key]} name the same video {s.video}")
         seen[key] = s.sidecar_path
-    rows = [condition_row(s, base) for s in stimuli]
+    rows = [condition_row(s, base) | e for s, e in zip(stimuli, extra, strict=True)]
+    conditions = _columns(CONDITION_COLUMNS, extra)
+    timeline = jspsych_timeline(stimuli, base, extra)
+    meta = [metadata_row(s, base) | e for s, e in zip(stimuli, extra, strict=True)]
     written = {
-        "conditions": write_atomic(base / "conditions.csv", _csv(rows, CONDITION_COLUMNS)),
-        "timeline": write_atomic(
-            base / "timeline.json", json.dumps(jspsych_timeline(stimuli, base), indent=2) + "\n"
-        ),
+        "conditions": write_atomic(base / "conditions.csv", _csv(rows, conditions)),
+        "timeline": write_atomic(base / "timeline.json", json.dumps(timeline, indent=2) + "\n"),
         "stimuli": write_atomic(
-            base / "stimuli.csv",
-            _csv([metadata_row(s, base) for s in stimuli], METADATA_COLUMNS),
+            base / "stimuli.csv", _csv(meta, _columns(METADATA_COLUMNS, extra))
         ),
     }
     if lists:
@@ -341,13 +377,14 @@ def write_trial_lists(
             chosen = [stimuli[i] for i in order]
             # paths stay relative to the set folder, as in conditions.csv: the experiment
             # (a .psyexp or an HTML page) sits there and picks one list
-            listed = [dict(condition_row(s, base), order=j + 1) for j, s in enumerate(chosen)]
+            listed = [dict(rows[i], order=j + 1) for j, i in enumerate(order)]
             written[name] = write_atomic(
-                folder / f"{name}.csv", _csv(listed, ("order", *CONDITION_COLUMNS))
+                folder / f"{name}.csv", _csv(listed, ("order", *conditions))
             )
             write_atomic(
                 folder / f"{name}.json",
-                json.dumps(jspsych_timeline(chosen, base), indent=2) + "\n",
+                json.dumps(jspsych_timeline(chosen, base, [extra[i] for i in order]), indent=2)
+                + "\n",
             )
         summary = {
             "format": "lipstim-lists/1",
