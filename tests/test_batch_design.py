@@ -414,7 +414,9 @@ def test_shipped_example_is_small_complete_and_valid(tmp_path):
     assert len({s.id for s in d.stimuli}) == len(d.stimuli)
     # its commented degradation lines, switched on, are a valid design too
     on = [
-        line[2:] if line.startswith(("# degradation =", "# [degradations]", "# blur3", "# mouth"))
+        line[2:] if line.startswith(("# degradation =", "# [degradations]", "# blur3", "# mouth",
+                                     '# id = "{vcv}_{view}_{degradation}"'))
+        else "" if line.startswith('id = "{vcv}_{view}"')
         else line
         for line in text.splitlines()
     ]  # fmt: skip
