@@ -5,7 +5,6 @@ No rendering here: these tests only read design files.
 
 from __future__ import annotations
 
-import dataclasses
 import tomllib
 
 import pytest
@@ -367,6 +366,11 @@ trial_lists = { lists = 2, seed = 3 }
             ["png16", "tiff16", "exr-half", "exr-float"],
         ),
         (
+            '[factors]\nconsonant = ["b"]\n[settings]\ndegradation = "invert"\n[outputs]\nframes = true',
+            "outputs.frames",
+            ["degraded versions get no frames", '"none"'],
+        ),
+        (
             '[factors]\nconsonant = ["b"]\n[outputs]\nwebm = "yes"',
             "outputs.webm",
             ["true or false"],
@@ -433,6 +437,14 @@ def test_dry_run_lists_ids_and_invalid_designs_exit_1(tmp_path):
         assert sid in proc.stdout
     assert "4 stimuli" in proc.stdout
     assert not (tmp_path / "aba_front.mp4").exists()
+
+    degraded = write(
+        tmp_path, '[factors]\nconsonant = ["b", "d"]\ndegradation = ["none", "invert"]\n', "d.toml"
+    )
+    proc = run_lipstim("batch", degraded, "--dry-run")
+    assert proc.returncode == 0, proc.stderr
+    assert "aba_invert" in proc.stdout and "4 stimuli" in proc.stdout
+    assert "2 render(s): each degraded version is made from the render" in proc.stdout
 
     bad = write(tmp_path, '[factors]\nconsonant = ["b"]\nview = ["side"]\n', "bad.toml")
     proc = run_lipstim("batch", bad, "-o", tmp_path / "out")

@@ -269,7 +269,7 @@ def test_a_changed_wav_makes_every_stimulus_again(tmp_path):
 def test_without_a_none_level_the_render_is_not_kept(tmp_path):
     text = (
         '[factors]\nconsonant = ["m"]\n[settings]\nsize = [64, 48]\n'
-        'degradation = "invert:mode=flip"\n[outputs]\nframes = true\n'
+        'degradation = "invert:mode=flip"\n'
     )
     out = tmp_path / "out"
     path = tmp_path / "only.toml"

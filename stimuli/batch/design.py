@@ -397,6 +397,12 @@ def load_design(path: str | Path) -> Design:
         chain = chain_of(level, chains)
         condition = level if chain else None
         stimuli.append(StimulusSpec(sid, folder, text, levels, settings, chain, condition))
+    if overrides.get("frames") and all(s.degradation for s in stimuli):
+        raise table.error(
+            "outputs.frames",
+            "every stimulus of this design is degraded, and degraded versions get no frames; "
+            'add the "none" degradation level or set frames = false',
+        )
     return Design(
         origin=table.origin,
         sha256=hashlib.sha256(raw).hexdigest(),

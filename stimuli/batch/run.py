@@ -53,6 +53,13 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
     lines += [
         "  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows
     ]
+    if any(s.degradation for s in design.stimuli):
+        from stimuli.batch.tasks import groups
+
+        lines.append(
+            f"{len(groups(design))} render(s): each degraded version is made from the render "
+            "of its stimulus"
+        )
     if finished is not None:
         lines.append(f"{sum(finished)} finished, {len(finished) - sum(finished)} to render")
     return lines

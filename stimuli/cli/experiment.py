@@ -16,7 +16,10 @@ def add_parsers(sub, common) -> dict:
         description="Render every stimulus of a design file (factors x levels, fixed settings, "
         "exclusions, naming) into one folder.  Finished stimuli whose inputs are unchanged are "
         "skipped, so an interrupted run resumes; a failing stimulus does not stop the others. "
-        "Ends with a summary and DIR/batch-report.json; exit status 1 if any stimulus failed.",
+        "Ends with a summary and DIR/batch-report.json; exit status 1 if any stimulus failed.  "
+        "A design may cross any factors, including degradation levels (each stimulus is "
+        "rendered once and degraded per level) and audio-video offsets of your WAV files, "
+        "and write WebM, frames in every format, audio and trial lists.",
         epilog="examples:\n"
         "  lipstim batch --example > design.toml      a commented example design\n"
         "  lipstim batch design.toml --dry-run         list the stimuli and their ids\n"
@@ -24,6 +27,12 @@ def add_parsers(sub, common) -> dict:
         "  lipstim batch design.toml -o exp-out --workers 2\n"
         "  lipstim batch design.toml -o exp-out --dask local:4\n"
         "  lipstim batch design.toml -o exp-out --dask tcp://10.0.0.5:8786\n"
+        "a design with degradations and audio (see docs/batch.md):\n"
+        '  [factors]  consonant = ["b", "d"]   degradation = ["none", "blur3"]\n'
+        "             audio_offset_ms = [-200, 0, 200]\n"
+        '  [degradations]  blur3 = ["blur:sigma=3"]\n'
+        '  [settings]  audio = "wav/{vcv}.wav"   lead_in_ms = 300\n'
+        '  [outputs]  webm = true   frames = "png16"   trial_lists = { lists = 4 }\n'
         "see docs/batch.md",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
