@@ -23,6 +23,15 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
    lips bend into contact rather than the contour row alone moving (no kink).  Where no pair
    interpenetrates and ``c = 0`` nothing moves.
 
+1b. **Labiodental contact** (channel ``labiodental`` in [0, 1], for /f v/).  Each lower
+   inner-contour vertex within the upper incisors' reach moves the fraction ``a`` of the way
+   to its target on the upper arch: ``labiodental_lift_mm`` above the incisal edge and
+   ``teeth_margin_mm`` in front of the labial face at its x (so the lip meets the edge from
+   in front), weighted by a window that is 1 across the incisors and falls to 0 toward the
+   mouth corners; the move is spread onto the lower lip by the same fall-off weights as
+   closure.  The lower lip does it alone (the upper lip is raised, if at all, by muscles).
+   The lower lip never rises above the upper lip's contour (the lip gap stays >= 0).
+
 2. **Lips vs teeth.**  Each tooth arch is the swept box it is built from
    (:func:`stimuli.face.builtin._arch`): in plan (x, z) the parabola
    ``z = z_front - depth * (x / half_width)^2`` for ``|x| <= half_width`` and the strip
@@ -62,6 +71,7 @@ from visemes.datafiles import DataTable
 from visemes.errors import LipstimError
 
 CLOSURE_CHANNEL = "lip_closure"
+LABIODENTAL_CHANNEL = "labiodental"
 UP = np.array([0.0, 1.0, 0.0])
 
 
@@ -92,6 +102,8 @@ class ContactParams:
     teeth_soft_mm: float
     teeth_taper_mm: float
     teeth_reach_mm: float
+    labiodental_lift_mm: float = 0.8
+    labiodental_reach_mm: float = 14.0
 
     @classmethod
     def from_table(cls, table: DataTable) -> ContactParams:
@@ -113,6 +125,8 @@ class ContactParams:
             teeth_soft_mm=num("teeth_soft_mm", 0.0, 5.0),
             teeth_taper_mm=num("teeth_taper_mm", 0.0, 20.0),
             teeth_reach_mm=num("teeth_reach_mm", 0.0, 100.0),
+            labiodental_lift_mm=num("labiodental_lift_mm", -3.0, 5.0),
+            labiodental_reach_mm=num("labiodental_reach_mm", 1.0, 60.0),
         )
         for key in ("upper_spread_mm", "lower_spread_mm", "teeth_soft_mm", "teeth_taper_mm"):
             if getattr(params, key) <= 0.0:
@@ -229,6 +243,18 @@ class FaceContact:
         rows = np.unique(share.nonzero()[0])
         self._spread_rows = rows
         self._spread = share[rows].tocsr()  # (R, M)
+        # The lower lip alone (labiodental contact): its contour and the lip around it.
+        lower_only = (wl.tocsr() + eyl).tocsr()
+        lower_only.eliminate_zeros()
+        rows = np.unique(lower_only.nonzero()[0])
+        self._lower_rows = rows
+        self._lower_spread = lower_only[rows].tocsr()
+        self._upper_arch = arches.get("teeth_upper")
+        if self._upper_arch is not None:
+            hw = self._upper_arch.half_width
+            reach = min(params.labiodental_reach_mm, hw)
+            x = rest[lower, 0]
+            self._ld_window = 1.0 - _smoothstep(0.6 * reach, reach, np.abs(x))
 
         # Teeth: the candidate skin vertices (within reach of an arch at rest), and per
         # arch the box, in its own frame, outside which no push can be needed: beyond the
@@ -278,6 +304,33 @@ class FaceContact:
             neg = skin[self._upper, 1] < skin[self._lower, 1]
             if np.any(neg):
                 skin[self._lower[neg], 1] = skin[self._upper[neg], 1]
+        return skin
+
+    def labiodental(self, skin: np.ndarray, amount: float) -> np.ndarray:
+        """Step 1b, in place on ``skin``: the lower lip to the upper incisors. Returns skin."""
+        arch = self._upper_arch
+        if amount <= 0.0 or arch is None:
+            return skin
+        p = self.params
+        lo = skin[self._lower]
+        x = lo[:, 0]
+        x0 = np.clip(x, -arch.half_width, arch.half_width)
+        n2 = arch.normal(x0)
+        target = np.stack(
+            [
+                x0 + p.teeth_margin_mm * n2[:, 0],
+                np.full_like(x, arch.y_bottom + p.labiodental_lift_mm),
+                arch.front_z(x0) + p.teeth_margin_mm * n2[:, 1],
+            ],
+            -1,
+        )
+        # Never above the upper lip's contour.
+        target[:, 1] = np.minimum(target[:, 1], skin[self._upper, 1])
+        delta = amount * self._ld_window[:, None] * (target - lo)
+        skin[self._lower_rows] += self._lower_spread @ delta
+        neg = skin[self._upper, 1] < skin[self._lower, 1]
+        if np.any(neg):
+            skin[self._lower[neg], 1] = skin[self._upper[neg], 1]
         return skin
 
     def push_off_teeth(self, skin: np.ndarray, jaw_deg: float) -> np.ndarray:
@@ -372,9 +425,13 @@ class FaceContact:
         skin[idx[hit]] += horiz * (need / (hn * hn))[:, None]
         return idx[hit]
 
-    def apply(self, skin: np.ndarray, closure: float, jaw_deg: float) -> np.ndarray:
-        """New (N, 3) skin: :meth:`close_lips` then :meth:`push_off_teeth` (module docstring)."""
+    def apply(
+        self, skin: np.ndarray, closure: float, jaw_deg: float, labiodental: float = 0.0
+    ) -> np.ndarray:
+        """New (N, 3) skin: :meth:`close_lips`, :meth:`labiodental`, then
+        :meth:`push_off_teeth` (module docstring)."""
         out = np.array(skin, dtype=np.float64, copy=True)
         self.close_lips(out, closure)
+        self.labiodental(out, labiodental)
         self.push_off_teeth(out, jaw_deg)
         return out

@@ -1,9 +1,15 @@
 """A rigged face: its parts, landmarks and muscle rig, posed from track values.
 
-``load_face(name_or_path)`` builds the built-in parametric face from its TOML conformation
-and rig (``stimuli/face/data``).  ``Face.pose(values)`` applies the Waters (1987) muscle model
-to the skin and the jaw rotation to every part, then the lip contact constraints (lips vs lips
-with the ``lip_closure`` channel, lips vs teeth), and returns the deformed vertices.
+``load_face(name_or_path)`` builds a built-in face from its TOML (``stimuli/face/data``, or a
+face TOML by path) or a researcher's mesh from its rig file (:mod:`stimuli.face.usermesh`).
+``Face.pose(values)`` applies, per frame:
+
+1. the Waters (1987) muscle model and the jaw rotation to the skin;
+2. the contact constraints (:mod:`stimuli.face.contact`): lips vs lips with ``lip_closure``,
+   the lower lip to the upper incisors with ``labiodental``, lips vs teeth;
+3. the jaw to the lower teeth, the oral cavity (whose front follows the lips' lining) and the
+   tongue, which first takes its own channels (:mod:`stimuli.face.tongue`);
+4. the eyelids (``eyelid_close_l/_r``, ``levator_palpebrae_l/_r``; :mod:`stimuli.face.eyes`).
 """
 
 from __future__ import annotations
@@ -15,15 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.face.builtin import build_head
-from stimuli.face.contact import CLOSURE_CHANNEL, ContactParams, FaceContact, ToothArch
+from stimuli.face.contact import CLOSURE_CHANNEL, LABIODENTAL_CHANNEL, ContactParams, FaceContact, ToothArch
 from stimuli.face.mesh import Part
-from stimuli.face.rig import build_rig
+from stimuli.face.tongue import CHANNELS as TONGUE_CHANNELS
 from stimuli.muscles import Jaw, MuscleModel
-from visemes.datafiles import load_table
+from stimuli.muscles.hinge import rotate_about_axis
 from visemes.errors import LipstimError
 
 JAW_CHANNEL = "jaw_deg"
+LID_CLOSE = ("eyelid_close_l", "eyelid_close_r")
+LID_RAISE = ("levator_palpebrae_l", "levator_palpebrae_r")
+#: Channels that are not skin muscles; each is 0..1 except the jaw (degrees).
+FRACTION_CHANNELS = (CLOSURE_CHANNEL, LABIODENTAL_CHANNEL, *TONGUE_CHANNELS, *LID_CLOSE, *LID_RAISE)
+PART_NAMES = ("skin", "eyes", "eyelids", "mouth", "teeth_upper", "teeth_lower", "tongue", "ears")
 
 
 @dataclass
@@ -33,15 +43,16 @@ class Face:
     Attributes
     ----------
     name, origin : str
-        Its name and the TOML it was built from.
+        Its name and the TOML (face or rig) it was built from.
     parts : dict name -> Part (rest pose).
     landmarks : dict name -> ndarray (points in mm, or ``*_index`` skin vertex indices).
     skin_model : MuscleModel
         The muscles and jaw acting on the skin.
-    jaws : dict part name -> Jaw, for the other parts (rigid or weighted).
+    jaws : dict part name -> Jaw, for the other parts that move with the jaw.
+    rig : dict, a JSON-ready record of the rig (muscles, jaw, contact, lids).
     contact : FaceContact or None
-        The lip-lip (with closure) and lip-teeth constraints applied after the muscles and
-        the jaw (:mod:`stimuli.face.contact`); None poses without them.
+        The lip constraints applied after the muscles and the jaw; None poses without them.
+    tongue, eyes, cavity : the tongue model, eyelid hinges, and the cavity's follow data.
     """
 
     name: str
@@ -52,40 +63,47 @@ class Face:
     jaws: dict[str, Jaw]
     rig: dict = field(default_factory=dict)
     contact: FaceContact | None = None
+    tongue: object = None
+    eyes: object = None
+    cavity: object = None
+    lining_last: np.ndarray | None = None
+    measures: dict = field(default_factory=dict)
 
     @property
     def muscle_names(self) -> tuple[str, ...]:
         return self.skin_model.names
 
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Every channel this face takes: its muscles, ``jaw_deg`` and the fraction channels."""
+        return (JAW_CHANNEL, *self.muscle_names, *FRACTION_CHANNELS)
+
     def pose(self, values: Mapping[str, float]) -> dict[str, np.ndarray]:
         """Deformed vertices of every part for one frame of track values.
-
-        The muscle model and the jaw deform the skin; then the contact constraints
-        (:mod:`stimuli.face.contact`) keep the lips from passing through each other or through
-        the teeth and apply ``lip_closure``.
 
         Parameters
         ----------
         values : mapping channel -> value
             Muscle activations by standard name, ``jaw_deg`` (degrees, opening > 0) and the
-            optional ``lip_closure`` in [0, 1] (absent = 0; 1 closes the inner lips to
-            touching whatever the jaw and the lip shape, mostly by raising the lower lip).
-            Channels this rig has no muscle for are ignored only if they are known standard
-            channels at rest; an activation for a muscle the rig lacks is an error.
+            fraction channels (0..1, absent = 0): ``lip_closure`` (1 closes the inner lips to
+            touching whatever the jaw and the lip shape), ``labiodental`` (1 brings the lower
+            lip to the upper incisors), ``tongue_tip_raise``, ``tongue_tip_protrude``,
+            ``tongue_body_height``, ``tongue_body_back``, ``eyelid_close_l/_r`` and
+            ``levator_palpebrae_l/_r``.  An activation for a muscle the rig lacks is an error.
 
         Returns
         -------
         dict part name -> (N, 3) float64 mm.
         """
         jaw = float(values.get(JAW_CHANNEL, 0.0))
-        closure = float(values.get(CLOSURE_CHANNEL, 0.0))
-        if not -1e-9 <= closure <= 1.0 + 1e-9:  # NaN fails too
-            raise LipstimError(
-                f"face '{self.name}': {CLOSURE_CHANNEL} = {closure!r}; allowed: 0 to 1"
-            )
-        closure = min(max(closure, 0.0), 1.0)
-        channels = (JAW_CHANNEL, CLOSURE_CHANNEL)
-        acts = {k: float(v) for k, v in values.items() if k not in channels}
+        frac = {}
+        for name in FRACTION_CHANNELS:
+            v = float(values.get(name, 0.0))
+            if not -1e-9 <= v <= 1.0 + 1e-9:  # NaN fails too
+                raise LipstimError(f"face '{self.name}': {name} = {v!r}; allowed: 0 to 1")
+            frac[name] = min(max(v, 0.0), 1.0)
+        skip = (JAW_CHANNEL, *FRACTION_CHANNELS)
+        acts = {k: float(v) for k, v in values.items() if k not in skip}
         missing = [k for k, v in acts.items() if k not in self.muscle_names and v != 0.0]
         if missing:
             raise LipstimError(
@@ -95,14 +113,40 @@ class Face:
         acts = {k: v for k, v in acts.items() if k in self.muscle_names}
         skin = self.skin_model.deform(acts, jaw_deg=jaw)
         if self.contact is not None:
-            skin = self.contact.apply(skin, closure, jaw)
+            skin = self.contact.apply(skin, frac[CLOSURE_CHANNEL], jaw, frac[LABIODENTAL_CHANNEL])
         out = {"skin": skin}
         for name, part in self.parts.items():
-            if name == "skin":
+            if name in ("skin", "mouth", "tongue", "eyelids"):
                 continue
             jaw_part = self.jaws.get(name)
             out[name] = part.vertices if jaw_part is None else jaw_part.rotate(part.vertices, jaw)
+        if "mouth" in self.parts:
+            out["mouth"] = self._cavity(skin, jaw)
+        if "tongue" in self.parts:
+            out["tongue"] = self.tongue.pose({**frac, JAW_CHANNEL: jaw}, self.jaws.get("tongue"))
+        if "eyelids" in self.parts:
+            close = {"l": frac["eyelid_close_l"], "r": frac["eyelid_close_r"]}
+            lift = {"l": frac["levator_palpebrae_l"], "r": frac["levator_palpebrae_r"]}
+            out["eyelids"] = self.eyes.lid_positions(close, lift)
         return out
+
+    def _cavity(self, skin: np.ndarray, jaw: float) -> np.ndarray:
+        """The cavity: its own jaw rotation, plus its front ring's follow of the lining."""
+        cav, rest = self.cavity, self.parts["mouth"].vertices
+        j = self.jaws.get("mouth")
+        theta = np.radians(jaw)
+        if j is None or theta == 0.0:
+            turned, front_rest = rest.copy(), self.skin_model.rest[self.lining_last]
+        else:
+            turned = rotate_about_axis(rest, j.pivot, j.axis, theta * j.weights)
+            w_front = j.weights[cav.front]
+            front_rest = rotate_about_axis(
+                self.skin_model.rest[self.lining_last], j.pivot, j.axis, theta * w_front
+            )
+        residual = skin[self.lining_last] - front_rest
+        return turned + cav.follow[:, None] * residual[cav.ring_of]
+
+    # --- measurements (landmark based; see docs/faces.md) -------------------------------------
 
     def lip_aperture(self, skin: np.ndarray) -> float:
         """Inner-lip gap at the midline, mm (negative means the lips interpenetrate)."""
@@ -117,31 +161,16 @@ class Face:
         return float(np.linalg.norm(left - right))
 
 
-@lru_cache(maxsize=4)
 def load_face(name_or_path: str | Path = "default") -> Face:
-    """Build a face from its TOML (by name from ``stimuli/face/data`` or by path)."""
-    table = load_table("stimuli.face", name_or_path)
-    for section in (
-        "mesh",
-        "head",
-        "eyes",
-        "nose",
-        "mouth",
-        "chin",
-        "jaw",
-        "teeth",
-        "colours",
-        "contact",
-    ):
-        table.section(section)
-    contact_params = ContactParams.from_table(table)
-    try:
-        parts, landmarks, info = build_head(table)
-    except KeyError as exc:
-        raise table.error(str(exc.args[0]), "missing from the face table") from None
-    skin_model, jaws, rig = build_rig(table, parts, landmarks, info)
-    arches = {k: ToothArch(**v) for k, v in info["teeth_arches"].items()}
-    contact = FaceContact(parts["skin"].vertices, landmarks, arches, jaws, contact_params)
-    rig["contact"] = {k: getattr(contact_params, k) for k in contact_params.__dataclass_fields__}
-    name = str(table.data.get("meta", {}).get("name", Path(str(name_or_path)).stem))
-    return Face(name, table.origin, parts, landmarks, skin_model, jaws, rig, contact)
+    """Build a face: a built-in by name, a face TOML by path, or a rig TOML by path."""
+    return _load(str(name_or_path))
+
+
+@lru_cache(maxsize=6)
+def _load(name_or_path: str) -> Face:
+    from stimuli.face.assemble import assemble
+
+    return assemble(name_or_path)
+
+
+__all__ = ["Face", "PART_NAMES", "ContactParams", "ToothArch", "load_face"]
