@@ -80,10 +80,11 @@ def face_variant(tmp_path: Path, name: str, old: str, new: str):
 
 @pytest.fixture(scope="module")
 def buck_face(tmp_path_factory):
-    """A face whose upper incisors stand 3.5 mm in front of its lips at rest (setback -8 mm):
-    the teeth constraint has real work to do on it."""
+    """A face whose incisors stand in the lips at rest (setback -2 mm: the upper incisors'
+    labial face 2 mm in front of the lips' inner edge): the teeth constraint has real work to
+    do on it."""
     tmp = tmp_path_factory.mktemp("buck")
-    return face_variant(tmp, "buck", "setback = 5.0 ", "setback = -8.0 ")
+    return face_variant(tmp, "buck", "setback = 7.5 ", "setback = -2.0 ")
 
 
 # --- lips vs lips, closure -------------------------------------------------------------------
@@ -100,11 +101,20 @@ def test_closure_closes_the_lips(face, jaw, oo, ris):
     assert gaps.min() >= 0.0 and gaps.max() <= 0.5  # along the whole contour, not only mid
 
 
+def central_pairs(face, fraction: float = 0.8) -> np.ndarray:
+    """Contour pairs within the central ``fraction`` of the mouth's width (near the corners
+    the jaw weight falls off and the lips part only a little)."""
+    rest = face.parts["skin"].vertices
+    up = face.landmarks["upper_lip_contour_index"]
+    half = 0.5 * face.lip_width(rest)
+    return np.abs(rest[up, 0]) < fraction * half
+
+
 def test_closure_has_something_to_close(face):
     # Not vacuous: without closure the jaw's 6 deg opens the lips by several mm (rounded).
     open_ = face.pose({"jaw_deg": 6.0, **ROUND})["skin"]
     assert face.lip_aperture(open_) > 5.0
-    assert pair_gaps(face, open_).min() > 0.5
+    assert pair_gaps(face, open_)[central_pairs(face)].min() > 0.5
 
 
 def test_partial_closure_scales_the_gap(face):
@@ -173,23 +183,28 @@ def test_lips_never_interpenetrate_property(face, jaw, acts, closure):
 
 
 def test_closure_zero_changes_nothing_when_lips_are_apart(face):
-    # Where nothing interpenetrates, closure 0 (or no lip_closure channel) is the pure muscle
-    # model + jaw, vertex for vertex.
+    # Where nothing interpenetrates, closure 0 (or no lip_closure channel) leaves the lips as
+    # the muscle model + jaw put them: only the teeth constraint (which keeps the lips' inner
+    # lining off the teeth) can have moved anything, vertex for vertex.
     for jaw, acts in itertools.product((0.0, 3.0, 6.0, 14.0, 25.0), ({}, ROUND, SPREAD)):
         raw = face.skin_model.deform(acts, jaw_deg=jaw)
         assert pair_gaps(face, raw).min() >= 0.0
         without = face.pose({**acts, "jaw_deg": jaw})["skin"]
         zero = face.pose({**acts, "jaw_deg": jaw, "lip_closure": 0.0})["skin"]
-        np.testing.assert_array_equal(without, raw)
-        np.testing.assert_array_equal(zero, raw)
+        teeth_only = face.contact.push_off_teeth(raw.copy(), jaw)
+        np.testing.assert_array_equal(without, teeth_only)
+        np.testing.assert_array_equal(zero, teeth_only)
+        # At rest nothing at all touches the teeth.
+        if jaw == 0.0 and not acts:
+            np.testing.assert_array_equal(without, raw)
 
 
 def test_closure_correction_is_smooth(face):
-    # Closing from jaw 6 with rounding moves the lower inner midline by about 8 mm (up and
-    # forward) and the upper by about 3.4 mm.  A kink would put most of that on one mesh edge;
-    # spread over the lip, no edge carries more than a quarter of the largest move (2 mm), and
-    # the closed lip line has no corner (second difference of its height along the contour
-    # <= 0.2 mm at 0.7-0.9 mm spacing).
+    # Closing from jaw 6 with rounding moves the lower inner midline by several mm (up and
+    # forward) and the upper by a few.  A kink would put most of that on one mesh edge;
+    # spread over the lip, no contour edge carries more than 2 mm and no edge 40 % of the
+    # largest move, and the closed lip line has no corner (second difference of its height
+    # along the contour <= 0.4 mm at 0.6-0.9 mm spacing).
     values = {"jaw_deg": 6.0, **ROUND}
     open_ = face.pose(values)["skin"]
     shut = face.pose({**values, "lip_closure": 1.0})["skin"]
@@ -200,23 +215,29 @@ def test_closure_correction_is_smooth(face):
     assert size[lo].max() > 7.0 and size[up].max() > 3.0
     for contour in (up, lo):
         assert np.linalg.norm(np.diff(move[contour], axis=0), axis=1).max() <= 2.0
-    assert np.abs(np.diff(shut[up, 1], 2)).max() <= 0.2
+    # (0.4 mm: the closed line follows the lips' opening, which falls off toward the corners)
+    assert np.abs(np.diff(shut[up, 1], 2)).max() <= 0.4
     faces = face.parts["skin"].faces
     edges = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    assert np.linalg.norm(move[edges[:, 0]] - move[edges[:, 1]], axis=1).max() <= 2.0
-    # The lip follows its contour: the row just inside the lower lip (1 mm below the inner
-    # midline at rest) moves by at least 90 % of the contour's move.
+    rest = face.parts["skin"].vertices
+    length = np.linalg.norm(rest[edges[:, 0]] - rest[edges[:, 1]], axis=1)
+    step = np.linalg.norm(move[edges[:, 0]] - move[edges[:, 1]], axis=1)
+    assert step.max() <= 0.4 * size.max()
+    # ... and nowhere does the move change faster than 2 mm per mm of lip (a kink would).
+    assert (step[length > 0] / length[length > 0]).max() <= 2.0
+    # The lip follows its contour: the outer lower-lip vertices within 1.5 mm below the inner
+    # midline at rest move by at least 90 % of the contour's move.
     corr = move[:, 1]
     rest = face.parts["skin"].vertices
     mid_lo = int(face.landmarks["lower_lip_inner_index"])
     below = np.flatnonzero(
         (np.abs(rest[:, 0]) < 0.1)
-        & (rest[:, 1] < rest[mid_lo, 1] - 0.5)
+        & (rest[:, 1] < rest[mid_lo, 1] - 0.3)
         & (rest[:, 1] > rest[mid_lo, 1] - 1.5)
-        & (rest[:, 2] > 80)
+        & (rest[:, 2] > rest[mid_lo, 2] - 0.5)
     )
-    assert below.size == 1
-    assert corr[below[0]] >= 0.9 * corr[mid_lo]
+    assert below.size >= 1
+    assert corr[below].min() >= 0.9 * corr[mid_lo]
 
 
 def test_lip_closure_channel_is_checked(face):
@@ -230,8 +251,10 @@ def test_lip_closure_channel_is_checked(face):
 
 def test_inside_mesh_helper(face):
     teeth = face.parts["teeth_upper"]
-    n = len(teeth.vertices) // 4  # front-top ring, front-bottom, back-bottom, back-top
-    centre = teeth.vertices[[n // 2, n + n // 2, 2 * n + n // 2, 3 * n + n // 2]].mean(axis=0)
+    # The first crown (a left central incisor) is its own closed surface: its vertex
+    # centroid is inside it, and a point 10 mm in front of it is outside.
+    crown = np.unique(teeth.faces[: len(teeth.faces) // 28])
+    centre = teeth.vertices[crown].mean(axis=0)
     front = centre + [0.0, 0.0, 10.0]
     assert inside_mesh(np.array([centre, front]), teeth.vertices, teeth.faces).tolist() == [
         True,
@@ -283,12 +306,17 @@ def test_teeth_push_is_smooth_and_forward(buck_face):
         lips_only = face.contact.close_lips(face.skin_model.deform({}, jaw_deg=jaw), 0.0)
         push = face.pose({"jaw_deg": jaw})["skin"] - lips_only
         size = np.linalg.norm(push, axis=1)
-        assert size.max() > 3.0  # the incisors stand 3.5 mm proud of the lips
+        assert size.max() > 3.0  # the incisors stand in the lips and the chin
         assert np.all(push[:, 1] == 0.0)  # horizontal: lip gaps are untouched
         assert np.all(push[size > 0, 2] > 0.0)  # out to the front, never into the mouth
-        # Draped, not stepped: no edge takes more than half of the largest push.
+        # Draped, not stepped: the push eases in over the taper, changing by at most 2 mm
+        # per mm of skin (here the incisors stand 5 mm deep in the chin: most of the push
+        # falls within the taper band below the lower crowns).
         step = np.linalg.norm(push[edges[:, 0]] - push[edges[:, 1]], axis=1)
-        assert step.max() <= 0.5 * size.max()
+        rest = face.parts["skin"].vertices
+        length = np.linalg.norm(rest[edges[:, 0]] - rest[edges[:, 1]], axis=1)
+        assert step.max() <= 0.75 * size.max()
+        assert (step[length > 0] / length[length > 0]).max() <= 2.0
 
 
 def test_tooth_arch_foot_is_the_closest_point():
@@ -308,21 +336,21 @@ def test_tooth_arch_foot_is_the_closest_point():
 
 
 def test_tooth_arch_matches_the_built_teeth(face):
-    # The analytic box the constraint uses is the mesh builtin.py makes (upper arch, rest).
+    # The analytic box the constraint uses holds the crowns the face is built with: no crown
+    # vertex lies in front of the arch's front parabola (by more than a rounding error), and
+    # the central incisors' labial faces lie on it.
     from stimuli.face.builtin import build_head
     from visemes.datafiles import load_table
 
     _, _, info = build_head(load_table("stimuli.face", "default"))
-    arch = ToothArch(**info["teeth_arches"]["teeth_upper"])
-    teeth = face.parts["teeth_upper"]
-    lo, hi = teeth.vertices.min(axis=0) - 1, teeth.vertices.max(axis=0) + 1
-    rng = np.random.default_rng(2)
-    pts = rng.uniform(lo, hi, size=(4000, 3))
-    mesh = inside_mesh(pts, teeth.vertices, teeth.faces)
-    ours = arch.contains(pts)
-    # Chords of the 40-segment mesh cut a sliver off the smooth parabola: allow 1 %.
-    assert mesh.sum() > 300
-    assert np.mean(mesh != ours) < 0.01
+    for name in ("teeth_upper", "teeth_lower"):
+        arch = ToothArch(**info["teeth_arches"][name])
+        v = face.parts[name].vertices
+        _, d = arch.foot(v)
+        assert d.max() < 0.02, name
+        assert v[:, 1].min() >= arch.y_bottom - 1e-9 and v[:, 1].max() <= arch.y_top + 1e-9
+        labial = (np.abs(v[:, 0]) < 4.25) & (d > -0.2)  # the central incisors' faces
+        assert labial.sum() >= 4, name
 
 
 # --- the [contact] table -------------------------------------------------------------------

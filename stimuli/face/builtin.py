@@ -131,8 +131,11 @@ def build_head(table: DataTable, reader: Reader | None = None):
 
     # --- jaw weights, cavity, tongue ------------------------------------------------------------
     skin_w = jaw_weights(skin, is_lower, landmarks, j)
-    cavity = lips.build_cavity(skin, lining, skin_w, y_s, arches, mouth, colours)
-    tg, tongue_col = tongue.build_tongue(reader["tongue"], landmarks, arches, colours["tongue"], colours["tongue_under"])
+    tg, tongue_col = tongue.build_tongue(
+        reader["tongue"], landmarks, arches, lo_v, colours["tongue"], colours["tongue_under"]
+    )
+    back = float(tg.vertices[:, 2].min())
+    cavity = lips.build_cavity(skin, lining, skin_w, y_s, arches, mouth, colours, back)
     landmarks["tongue_tip"] = tg.vertices[tg.tip_index]
 
     # --- colours --------------------------------------------------------------------------------
@@ -203,6 +206,7 @@ def _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up
         "upper_lip_region_index": np.flatnonzero(is_upper),
         "lower_lip_region_index": np.flatnonzero(is_lower),
         "mouth_loop_index": lining.loop.copy(),
+        "lining_rings_index": lining.rings.copy(),
         "upper_incisor_edge": np.array([0.0, y_up, z_up]),
         "lower_incisor_edge": np.array([0.0, lo_box["y_top"], z_lo]),
     }

@@ -26,9 +26,9 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
 1b. **Labiodental contact** (channel ``labiodental`` in [0, 1], for /f v/).  Each lower
    inner-contour vertex within the upper incisors' reach moves the fraction ``a`` of the way
    to its target on the upper arch: ``labiodental_lift_mm`` above the incisal edge and
-   ``teeth_margin_mm`` in front of the labial face at its x (so the lip meets the edge from
-   in front), weighted by a window that is 1 across the incisors and falls to 0 toward the
-   mouth corners; the move is spread onto the lower lip by the same fall-off weights as
+   ``teeth_margin_mm`` in front of the central incisors' labial face (the arch's front within
+   ``labiodental_flat_mm`` of the midline: laterally the lip does not follow the arch back),
+   weighted by a cosine window that is 1 at the midline and 0 at ``labiodental_reach_mm``; the move is spread onto the lower lip by the same fall-off weights as
    closure.  The lower lip does it alone (the upper lip is raised, if at all, by muscles).
    The lower lip never rises above the upper lip's contour (the lip gap stays >= 0).
 
@@ -103,7 +103,8 @@ class ContactParams:
     teeth_taper_mm: float
     teeth_reach_mm: float
     labiodental_lift_mm: float = 0.8
-    labiodental_reach_mm: float = 14.0
+    labiodental_reach_mm: float = 24.0
+    labiodental_flat_mm: float = 4.0
 
     @classmethod
     def from_table(cls, table: DataTable) -> ContactParams:
@@ -127,6 +128,7 @@ class ContactParams:
             teeth_reach_mm=num("teeth_reach_mm", 0.0, 100.0),
             labiodental_lift_mm=num("labiodental_lift_mm", -3.0, 5.0),
             labiodental_reach_mm=num("labiodental_reach_mm", 1.0, 60.0),
+            labiodental_flat_mm=num("labiodental_flat_mm", 0.0, 20.0),
         )
         for key in ("upper_spread_mm", "lower_spread_mm", "teeth_soft_mm", "teeth_taper_mm"):
             if getattr(params, key) <= 0.0:
@@ -227,12 +229,17 @@ class FaceContact:
         # - for the lower (lower_share, fading); the contour vertices take their full share.
         # Only the rows that move are kept.
         n, m = len(rest), upper.size
-        wu = falloff_spread(
-            rest, upper, landmarks["upper_lip_region_index"], params.upper_spread_mm
-        ).tolil()
-        wl = falloff_spread(
-            rest, lower, landmarks["lower_lip_region_index"], params.lower_spread_mm
-        ).tolil()
+        rings = landmarks.get("lining_rings_index")
+        lining = np.zeros(0, np.int64) if rings is None else np.asarray(rings).ravel()
+        region_u = np.setdiff1d(landmarks["upper_lip_region_index"], lining)
+        region_l = np.setdiff1d(landmarks["lower_lip_region_index"], lining)
+        wu = falloff_spread(rest, upper, region_u, params.upper_spread_mm).tolil()
+        wl = falloff_spread(rest, lower, region_l, params.lower_spread_mm).tolil()
+        if rings is not None:
+            # The lips' inner lining follows its own column's contour vertex (by topology:
+            # the nearest contour vertex in space can be another column's as the lining
+            # rolls in), fading with rest distance from it.
+            self._lining_spread(rest, np.asarray(rings), landmarks["mouth_loop_index"], upper, lower, wu, wl)
         contour = np.concatenate([upper, lower])
         wu[contour] = 0.0
         wl[contour] = 0.0
@@ -250,11 +257,9 @@ class FaceContact:
         self._lower_rows = rows
         self._lower_spread = lower_only[rows].tocsr()
         self._upper_arch = arches.get("teeth_upper")
-        if self._upper_arch is not None:
-            hw = self._upper_arch.half_width
-            reach = min(params.labiodental_reach_mm, hw)
-            x = rest[lower, 0]
-            self._ld_window = 1.0 - _smoothstep(0.6 * reach, reach, np.abs(x))
+        x = rest[lower, 0]
+        u = np.clip(np.abs(x) / params.labiodental_reach_mm, 0.0, 1.0)
+        self._ld_window = 0.5 * (1.0 + np.cos(np.pi * u))
 
         # Teeth: the candidate skin vertices (within reach of an arch at rest), and per
         # arch the box, in its own frame, outside which no push can be needed: beyond the
@@ -290,6 +295,21 @@ class FaceContact:
             )
             self._arches.append((name, arch, jaws.get(name), box, corners))
 
+    def _lining_spread(self, rest, rings, loop, upper, lower, wu, wl) -> None:
+        p = self.params
+        pos_u = {int(v): k for k, v in enumerate(upper)}
+        pos_l = {int(v): k for k, v in enumerate(lower)}
+        for c, v in enumerate(loop):
+            v = int(v)
+            if v in pos_u:
+                w, k, radius = wu, pos_u[v], p.upper_spread_mm
+            elif v in pos_l:
+                w, k, radius = wl, pos_l[v], p.lower_spread_mm
+            else:
+                continue
+            d = np.linalg.norm(rest[rings[:, c]] - rest[v], axis=1)
+            w[rings[:, c], k] = np.cos(0.5 * np.pi * np.clip(d / radius, 0.0, 1.0))  # as falloff_spread
+
     # --- the two constraints -----------------------------------------------------------------
 
     def close_lips(self, skin: np.ndarray, closure: float) -> np.ndarray:
@@ -314,14 +334,11 @@ class FaceContact:
         p = self.params
         lo = skin[self._lower]
         x = lo[:, 0]
-        x0 = np.clip(x, -arch.half_width, arch.half_width)
-        n2 = arch.normal(x0)
+        # Toward the central incisors' labial face (laterally the lip does not follow the
+        # arch back; the teeth push keeps any part that meets the arch outside it).
+        x0 = np.clip(x, -p.labiodental_flat_mm, p.labiodental_flat_mm)
         target = np.stack(
-            [
-                x0 + p.teeth_margin_mm * n2[:, 0],
-                np.full_like(x, arch.y_bottom + p.labiodental_lift_mm),
-                arch.front_z(x0) + p.teeth_margin_mm * n2[:, 1],
-            ],
+            [x, np.full_like(x, arch.y_bottom + p.labiodental_lift_mm), arch.front_z(x0) + p.teeth_margin_mm],
             -1,
         )
         # Never above the upper lip's contour.

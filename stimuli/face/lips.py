@@ -86,14 +86,16 @@ def add_lining(points: np.ndarray, faces: np.ndarray, slit: Slit, y_stomion: flo
     gap = sec.f("lining_teeth_gap", 0.3, 5)
     roll, drop = sec.f("lining_roll_back", 0.5, 10), sec.f("lining_roll_down", 0, 10)
     corner_depth = sec.f("lining_corner_depth", 1, 15)
-    z_up = arch_front(x, arches["teeth_upper"]) + gap
-    z_lo = arch_front(x, arches["teeth_lower"]) + gap
+    narrow = sec.f("lining_narrowing", 0.7, 1.0)
+    # (at the narrowed x the lining ends at: the arch is farther forward there)
+    z_up = arch_front(x * narrow, arches["teeth_upper"]) + gap
+    z_lo = arch_front(x * narrow, arches["teeth_lower"]) + gap
     z_back = np.where(side > 0, z_up, np.where(side < 0, z_lo, p0[:, 2] - corner_depth))
     # Near the corners the lining only goes a little way back.
     z_back = np.minimum(z_back * height + (p0[:, 2] - corner_depth) * (1 - height), p0[:, 2] - 1.0)
     y_back = y_stomion + side * height * np.where(side > 0, up_h, lo_h)
     p1 = p0 + np.stack([np.zeros_like(x), np.where(side < 0, -drop, 0.0) * height, -roll * np.ones_like(x)], -1)
-    p2 = np.stack([x * sec.f("lining_narrowing", 0.7, 1.0), y_back, z_back], -1)
+    p2 = np.stack([x * narrow, y_back, z_back], -1)
     k_rings = sec.i("lining_rings", 2, 20)
     ts = (np.arange(1, k_rings + 1) / k_rings)[:, None, None]
     new = (1 - ts) ** 2 * p0 + 2 * ts * (1 - ts) * p1 + ts * ts * p2  # quadratic Bezier
@@ -130,29 +132,56 @@ class Cavity:
 
 
 def build_cavity(
-    points: np.ndarray, lining: Lining, skin_weights: np.ndarray, y_stomion: float, arches: dict, sec: Section, colours: dict
+    points: np.ndarray,
+    lining: Lining,
+    skin_weights: np.ndarray,
+    y_stomion: float,
+    arches: dict,
+    sec: Section,
+    colours: dict,
+    back_z: float,
 ) -> Cavity:
+    """The cavity bag from the lining's last ring back to ``back_z`` minus the pharynx margin
+    (``back_z``: the farthest back of the arches and the tongue)."""
     last = lining.rings[-1]
     f0 = points[last]
     n_l = last.size
     k_b = sec.i("cavity_rings", 3, 30)
     up, lo = arches["teeth_upper"], arches["teeth_lower"]
-    z_end = min(up["z_front"] - up["depth"], lo["z_front"] - lo["depth"]) - sec.f("pharynx_behind_arch", 0, 40)
-    half_w = max(up["half_width"], lo["half_width"]) + max(up["thickness"], lo["thickness"]) + sec.f("cheek_clearance", 1, 15)
+    z_end = min(back_z, up["z_front"] - up["depth"], lo["z_front"] - lo["depth"]) - sec.f("pharynx_behind", 0, 40)
+    # The crowns' buccal faces lie on the arch parabolas: the walls go just outside them.
+    half_w = max(up["half_width"], lo["half_width"]) + sec.f("cheek_clearance", 1, 15)
     y_c = y_stomion + sec.f("cavity_centre_y", -20, 10)
     top, bottom = y_stomion + sec.f("palate_height", 8, 40), y_stomion - sec.f("floor_depth", 8, 50)
     psi = np.arctan2(f0[:, 1] - y_c, f0[:, 0])
     verts, t_all, w_all, ring_of = [f0], [np.zeros(n_l)], [skin_weights[last]], [np.arange(n_l)]
     lower_w = smoothstep(0.3, -0.3, np.sin(psi))
+    clearance = sec.f("cheek_clearance", 1, 15)
+    square = sec.f("cavity_squareness", 2, 20)
+
+    def arch_x(arch, z):
+        return arch["half_width"] * np.sqrt(np.clip((arch["z_front"] - z) / arch["depth"], 0, 1))
+
     for b in range(1, k_b + 1):
         t = b / k_b
         beta = smoothstep(0.0, 0.4, t)
-        z = f0[:, 2] + (z_end - f0[:, 2]) * t ** 0.8
-        y_out = y_c + np.where(np.sin(psi) > 0, top - y_c, y_c - bottom) * np.sin(psi)
-        x_out = half_w * np.cos(psi) * (0.6 + 0.4 * smoothstep(0.0, 0.5, t))
+        z = f0[:, 2] + (z_end - f0[:, 2]) * t**0.8
+        # A rounded box in section (a superellipse), so the walls stay upright beside the
+        # crowns over their whole height.
+        sq = 2.0 / square
+        sy = np.sign(np.sin(psi)) * np.abs(np.sin(psi)) ** sq
+        sx = np.sign(np.cos(psi)) * np.abs(np.cos(psi)) ** sq
+        y_out = y_c + np.where(sy > 0, top - y_c, y_c - bottom) * sy
+        # The walls stay outside both arches' buccal faces at this depth.
+        wall = np.maximum(np.maximum(arch_x(up, z), arch_x(lo, z)) + clearance, np.abs(f0[:, 0]))
+        x_out = np.minimum(half_w, wall) * sx
+        x_out = np.where(np.abs(x_out) < np.abs(f0[:, 0]), f0[:, 0], x_out)
         target = np.stack([x_out, y_out, z], -1)
         q = f0 + (target - f0) * beta
         q[:, 2] = z
+        # (and after blending from the front ring too: never inside the arches)
+        need = (np.maximum(arch_x(up, z), arch_x(lo, z)) + clearance) * np.abs(sx)
+        q[:, 0] = np.sign(q[:, 0]) * np.maximum(np.abs(q[:, 0]), need)
         verts.append(q)
         t_all.append(np.full(n_l, t))
         w_all.append(skin_weights[last] + (lower_w - skin_weights[last]) * beta)

@@ -94,7 +94,7 @@ def build_arch(sec: Section, y_edge: float, z_front: float, upper: bool, colour:
             nn = np.hypot(nx, nz)
             nx, nz = nx / nn, nz / nn
             t = (vv + 1) / 2  # 0 at the incisal edge, 1 at the gum
-            local_thick = thick * (taper + (1 - taper) * np.clip(t / 0.6, 0, 1) ** 0.7)
+            local_thick = thick * (taper + (1 - taper) * np.clip(t / 0.6, 0, 1))
             inward = (ww + 1) / 2 * local_thick  # 0 on the labial face
             y = y_edge + sign_v * (edge_off + t * height)
             px = side * (x - inward * nx)

@@ -48,6 +48,21 @@ def _catmull_rom_basis(n_ctrl: int, s: np.ndarray) -> np.ndarray:
     return basis
 
 
+def _smooth(x: np.ndarray, half: int) -> np.ndarray:
+    """Running mean over 2 * half + 1 samples (ends held)."""
+    k = np.ones(2 * half + 1) / (2 * half + 1)
+    return np.convolve(np.pad(x, half, mode="edge"), k, mode="valid")
+
+
+def _bend_radius(spine: np.ndarray) -> np.ndarray:
+    """(S,) radius of curvature of the spine at each sample (mm; large where straight)."""
+    d1 = np.gradient(spine, axis=0)
+    d2 = np.gradient(d1, axis=0)
+    speed = np.linalg.norm(d1, axis=1)
+    curv = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-9) ** 3
+    return 1.0 / np.maximum(curv, 1e-6)
+
+
 @dataclass
 class Tongue:
     """Rest mesh, control points and the numbers that pose it (see module docstring)."""
@@ -71,9 +86,20 @@ class Tongue:
     body_raise: float
     body_back: float
     protrude_thin: float
+    protrude_widen: float
     tip_weights: np.ndarray  # (5,) how much of the tip's move each control point takes
+    inner_z: np.ndarray = None  # table: the lower crowns' lingual half width by depth
+    inner_x: np.ndarray = None
+    inner_top: np.ndarray = None
 
-    def surface(self, spine: np.ndarray, half_height: np.ndarray) -> np.ndarray:
+    def fit_width(self, spine: np.ndarray, half_height: np.ndarray) -> np.ndarray:
+        """The half widths, narrowed to stay inside the lower arch at each sample's depth
+        where the section reaches down between the crowns (not where it passes above them)."""
+        inner = np.interp(spine[:, 2], self.inner_z, self.inner_x)
+        between = spine[:, 1] - 0.6 * half_height < np.interp(spine[:, 2], self.inner_z, self.inner_top)
+        return np.where(between, np.minimum(self.half_width, inner), np.inf)
+
+    def surface(self, spine: np.ndarray, half_height: np.ndarray, half_width=None) -> np.ndarray:
         tan = np.gradient(spine, axis=0)
         tan /= np.linalg.norm(tan, axis=1, keepdims=True)
         up = np.stack([np.zeros(len(tan)), tan[:, 2], -tan[:, 1]], -1)  # tangent turned +90 deg
@@ -81,7 +107,7 @@ class Tongue:
         x = np.array([1.0, 0.0, 0.0])
         ring = (
             spine[:, None, :]
-            + (self.half_width[:, None] * self.cos_phi[None, :])[..., None] * x
+            + ((self.half_width if half_width is None else half_width)[:, None] * self.cos_phi[None, :])[..., None] * x
             + (half_height[:, None] * self.sin_phi[None, :])[..., None] * up[:, None, :]
         )
         verts = ring[:-1].reshape(-1, 3)  # the last sample is the tip apex
@@ -117,32 +143,43 @@ class Tongue:
         ctrl[:4, 1] += back * self.body_back * np.array([0.0, 0.3, 0.3, 0.1])
         spine = self.basis @ ctrl
         hh = self.half_height * (1 - self.protrude_thin * prot * np.linspace(0, 1, len(spine)) ** 2)
-        spine, hh = self._thread(spine, hh, to_jaw(self.upper_edge))
-        verts = self.surface(spine, hh)
+        lingual = to_jaw(self.upper_edge + [0.0, 0.0, self.upper_lingual_z - self.upper_edge[2]])
+        spine, hh = self._thread(spine, hh, to_jaw(self.upper_edge), float(lingual[2]))
+        hh = np.minimum(hh, 0.85 * _bend_radius(spine))  # a tight bend must not fold the section
+        hw = self.half_width * (1 + self.protrude_widen * prot * np.linspace(0, 1, len(spine)) ** 3)
+        verts = self.surface(spine, hh, np.minimum(hw, self.fit_width(spine, hh)))
         if jaw is None or jaw_deg == 0.0:
             return verts
         return jaw.rotate(verts, jaw_deg)
 
-    def _thread(self, spine, hh, upper_edge):
-        """Keep the section clear of the lower incisor edge (below) and the upper (above)."""
+    def _thread(self, spine, hh, upper_edge, upper_lingual_z):
+        """Keep the section clear of the lower incisor edge (below) and, where it passes
+        under the upper incisors (not behind and above them, at the ridge), of the upper
+        edge (above); thin it where the gap is too small.  All in the jaw's frame."""
         c = self.clearance
         over_lower = spine[:, 2] > self.lower_lingual_z - 1.0
-        under_upper = spine[:, 2] > upper_edge[2] - (upper_edge[2] - self.upper_lingual_z) - 1.0
+        under_upper = (spine[:, 2] > upper_lingual_z - 1.0) & (spine[:, 1] < upper_edge[1] + 2.0)
         lo = self.lower_edge[1] + c
         hi = upper_edge[1] - c
         spine = spine.copy()
         bottom = 0.6 * hh  # the flattened underside
-        need_up = np.where(over_lower, lo - (spine[:, 1] - bottom), 0.0).clip(0, None)
-        spine[:, 1] += need_up
+        lift = np.where(over_lower, lo - (spine[:, 1] - bottom), 0.0).clip(0, None)
+        # Ease the lift in along the spine (a running maximum, then a short smoothing), so
+        # the section does not kink where it starts to pass over the teeth.
+        lift = np.maximum.accumulate(lift)
+        spine[:, 1] += _smooth(lift, 4)
         room = np.where(under_upper & over_lower, hi - lo, np.inf)
         hh = np.minimum(hh, np.maximum(room, 0.4) / 1.6)
-        over = np.where(under_upper, (spine[:, 1] + hh) - hi, 0.0).clip(0, None)
-        spine[:, 1] -= over
+        drop = np.where(under_upper, (spine[:, 1] + hh) - hi, 0.0).clip(0, None)
+        spine[:, 1] -= np.maximum(drop, _smooth(drop, 4))
         return spine, hh
 
 
-def build_tongue(sec: Section, landmarks: dict, arches: dict, colour_top, colour_under) -> tuple:
-    """The tongue (its model and colours) placed behind the lower incisors."""
+def build_tongue(
+    sec: Section, landmarks: dict, arches: dict, lower_teeth: np.ndarray, colour_top, colour_under
+) -> tuple:
+    """The tongue (its model and colours) placed behind the lower incisors, inside the lower
+    arch (``lower_teeth``: the lower crowns' vertices, rest pose)."""
     lo, up = arches["teeth_lower"], arches["teeth_upper"]
     lo_edge = np.asarray(landmarks["lower_incisor_edge"], dtype=np.float64)
     up_edge = np.asarray(landmarks["upper_incisor_edge"], dtype=np.float64)
@@ -171,11 +208,23 @@ def build_tongue(sec: Section, landmarks: dict, arches: dict, colour_top, colour
     end = np.sqrt(np.clip(1 - ((s - round_from) / (1 - round_from)) ** 2, 0, 1))
     half_w = np.where(s > round_from, w_tip * end, half_w)
     half_h = np.where(s > round_from, h_tip * end, half_h)
-    # Fit inside the lower arch (its lingual side) with clearance.
-    k = lo["depth"] / lo["half_width"] ** 2
-    behind = np.clip(lo["z_front"] - spine[:, 2], 0, None)
-    inner = np.sqrt(behind / k) - lo["thickness"] - sec.f("arch_clearance", 0.2, 5)
-    half_w = np.minimum(half_w, np.where(inner > 0, inner, half_w))
+    # Fit inside the lower arch: narrower than the crowns' lingual surfaces at each depth
+    # (a table by depth, so a posed tongue that slides forward is narrowed too).
+    clear = sec.f("arch_clearance", 0.2, 5)
+    inner_z = np.arange(lower_teeth[:, 2].min() - 3.0, lower_teeth[:, 2].max() + 3.0, 0.5)
+    inner_x = np.full(len(inner_z), 1e3)
+    inner_top = np.full(len(inner_z), -1e3)
+    for k, zk in enumerate(inner_z):
+        band = np.abs(lower_teeth[:, 2] - zk) < 3.0
+        if band.any():
+            inner_x[k] = np.abs(lower_teeth[band, 0]).min() - clear
+            inner_top[k] = lower_teeth[band, 1].max() + clear
+    # A smooth limit (a running minimum over 6 mm, then smoothed), so the sides stay even.
+    win = 6
+    padded = np.pad(inner_x, win, mode="edge")
+    inner_x = np.array([padded[k : k + 2 * win + 1].min() for k in range(len(inner_x))])
+    inner_x = np.maximum(_smooth(inner_x, win), 0.5)
+    half_w = np.minimum(half_w, np.interp(spine[:, 2], inner_z, inner_x))
     phi = np.linspace(0, 2 * np.pi, n_p, endpoint=False)
     sin = np.sin(phi)
     sin_flat = np.where(sin < 0, 0.6 * sin, sin)
@@ -209,7 +258,11 @@ def build_tongue(sec: Section, landmarks: dict, arches: dict, colour_top, colour
         body_raise=sec.f("body_raise", 0, 25),
         body_back=sec.f("body_back", 0, 25),
         protrude_thin=sec.f("protrude_thinning", 0, 0.9),
-        tip_weights=np.array([0.0, 0.05, 0.2, sec.f("blade_follows_tip", 0, 1), 1.0]),
+        protrude_widen=sec.f("protrude_widening", 0, 1.5),
+        tip_weights=sec.vec("tip_weights", 5, 0, 1),
+        inner_z=inner_z,
+        inner_x=inner_x,
+        inner_top=inner_top,
     )
     t.vertices = t.surface(spine, half_h)
     # Orient outward.

@@ -1,0 +1,144 @@
+"""Mesh checks: triangle-triangle intersections, boundary loops, region selection.
+
+:func:`intersecting_pairs` finds pairs of triangles that cut through each other.  Two
+triangles that are not coplanar intersect exactly when an edge of one passes through the
+interior of the other, so every candidate pair (bounding spheres overlapping) is tested with
+six vectorised segment-triangle tests (Moller-Trumbore).  Triangles that share a vertex, or a
+vertex position (the two lips' contours coincide at rest), are neighbours, not intersections;
+contacts within ``tolerance`` of an edge (lips that touch) do not count either.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _segment_hits(p0, p1, a, b, c, eps):
+    """(M,) bool: segment p0-p1 passes through the interior of triangle a-b-c (per row)."""
+    d = p1 - p0
+    e1, e2 = b - a, c - a
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = p0 - a
+    u = np.einsum("ij,ij->i", s, h) * inv
+    q = np.cross(s, e1)
+    v = np.einsum("ij,ij->i", d, q) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    # Tolerances relative to each triangle's size and the segment's length.
+    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+
+
+def intersecting_pairs(
+    vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6
+) -> np.ndarray:
+    """(K, 2) indices of face pairs that intersect (each pair once, i < j).
+
+    ``tolerance`` is in barycentric / segment-parameter units (a fraction of the triangle).
+    """
+    from scipy.spatial import cKDTree
+
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    if len(f) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    # Weld by position (for adjacency only): coincident vertices count as one.
+    r = np.round(v, 9)
+    order = np.lexsort(r.T[::-1])
+    new = np.ones(len(r), dtype=bool)
+    new[1:] = np.any(r[order[1:]] != r[order[:-1]], axis=1)
+    weld = np.empty(len(r), dtype=np.int64)
+    weld[order] = np.cumsum(new) - 1
+    fw = weld[f]
+    tri = v[f]
+    centre = tri.mean(axis=1)
+    radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
+    # Candidate pairs: bounding spheres that overlap.  Triangles are binned by radius
+    # (doubling classes) and each pair of classes is searched with the sum of its largest
+    # radii, so a few large triangles do not inflate the search for all the small ones.
+    r_min = max(float(radius.min()), 1e-6)
+    cls = np.floor(np.log2(np.maximum(radius, r_min) / r_min)).astype(int)
+    groups = [(np.flatnonzero(cls == c), r_min * 2.0 ** (c + 1)) for c in np.unique(cls)]
+    trees = [(idx, rmax, cKDTree(centre[idx])) for idx, rmax in groups]
+    cand = []
+    for a, (ia, ra, ta) in enumerate(trees):
+        for ib, rb, tb in trees[a:]:
+            if ia is ib:
+                pp = ta.query_pairs(ra + rb, output_type="ndarray")
+                if pp.size:
+                    cand.append(np.stack([ia[pp[:, 0]], ia[pp[:, 1]]], -1))
+            else:
+                sm = ta.sparse_distance_matrix(tb, ra + rb, output_type="ndarray")
+                if sm.size:
+                    cand.append(np.stack([ia[sm["i"]], ib[sm["j"]]], -1))
+    if not cand:
+        return np.zeros((0, 2), dtype=np.int64)
+    both = np.vstack(cand)
+    i, j = np.minimum(both[:, 0], both[:, 1]), np.maximum(both[:, 0], both[:, 1])
+    near = np.linalg.norm(centre[i] - centre[j], axis=1) <= radius[i] + radius[j]
+    i, j = i[near], j[near]
+    shared = np.zeros(len(i), dtype=bool)
+    for a in range(3):
+        for b in range(3):
+            shared |= fw[i, a] == fw[j, b]
+    i, j = i[~shared], j[~shared]
+    hit = np.zeros(len(i), dtype=bool)
+    ti, tj = tri[i], tri[j]
+    for k in range(3):
+        a0, a1 = ti[:, k], ti[:, (k + 1) % 3]
+        hit |= _segment_hits(a0, a1, tj[:, 0], tj[:, 1], tj[:, 2], tolerance)
+        b0, b1 = tj[:, k], tj[:, (k + 1) % 3]
+        hit |= _segment_hits(b0, b1, ti[:, 0], ti[:, 1], ti[:, 2], tolerance)
+    return np.stack([i[hit], j[hit]], -1)
+
+
+def combine(parts: dict[str, tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One mesh from several: (vertices, faces, part index of each face)."""
+    verts, faces, owner = [], [], []
+    offset = 0
+    for k, (v, f) in enumerate(parts.values()):
+        verts.append(v)
+        faces.append(f + offset)
+        owner.append(np.full(len(f), k))
+        offset += len(v)
+    return np.vstack(verts), np.vstack(faces), np.concatenate(owner)
+
+
+def faces_in_box(vertices: np.ndarray, faces: np.ndarray, lo, hi) -> np.ndarray:
+    """Faces whose vertices all lie inside the box lo..hi."""
+    inside = np.all((vertices >= lo) & (vertices <= hi), axis=1)
+    return faces[inside[faces].all(axis=1)]
+
+
+def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
+    """The mesh's boundary loops (vertex index cycles), longest first.
+
+    A boundary edge belongs to one face only; loops are followed along boundary edges.
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    key = np.sort(edges, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    boundary = edges[counts[inverse.reshape(-1)] == 1]
+    nxt: dict[int, list[int]] = {}
+    for a, b in boundary:
+        nxt.setdefault(int(a), []).append(int(b))
+    loops, seen = [], set()
+    for start in list(nxt):
+        if start in seen:
+            continue
+        loop, cur = [start], start
+        seen.add(start)
+        while True:
+            options = [n for n in nxt.get(cur, []) if n not in seen or n == start]
+            if not options:
+                break
+            cur = options[0]
+            if cur == start:
+                break
+            loop.append(cur)
+            seen.add(cur)
+        if len(loop) >= 3:
+            loops.append(np.asarray(loop, dtype=np.int64))
+    return sorted(loops, key=len, reverse=True)
