@@ -214,4 +214,5 @@ def _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up
         lm[key] = skin[int(lm[f"{key}_index"])].copy()
     lm["subnasale"] = skin[nearest_y(plan.y_subnasale)].copy()
     lm["nasion"] = skin[nearest_y(plan.y_nasion)].copy()
+    lm["gnathion"] = skin[nearest_y(plan.y_gnathion)].copy()
     return lm

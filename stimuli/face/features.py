@@ -108,7 +108,7 @@ def _relief(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray) -> np.ndar
     # Philtrum: a shallow groove between two columns, from the lip up to the nose.
     phil = smoothstep(plan.y_stomion + plan.upper_vermilion * 0.9, plan.y_stomion + plan.upper_vermilion + 2, y) * (1 - smoothstep(plan.y_subnasale - 4, plan.y_subnasale, y))
     col_x = r.f("philtrum_column_x", 2, 10)
-    out += phil * (r.f("philtrum_column", 0, 3) * np.exp(-(((np.abs(x) - col_x) / 2.0) ** 2)) - r.f("philtrum_groove", 0, 3) * np.exp(-((x / 2.2) ** 2)))
+    out += phil * (r.f("philtrum_column", 0, 3) * np.exp(-(((np.abs(x) - col_x) / 2.6) ** 2)) - r.f("philtrum_groove", 0, 3) * np.exp(-((x / 2.6) ** 2)))
     return out
 
 
@@ -116,7 +116,6 @@ def _lips(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
     lp = reader["lips"]
     hw = plan.mouth_half_width
     u = np.abs(x) / hw
-    inside = np.clip(1 - u * u, 0.0, 1.0)
     upper_h, lower_h = lip_outline(plan, reader, x)
     dy = y - plan.y_stomion
     # Midline amplitudes put the lips' most forward points at labrale superius / inferius.
@@ -137,15 +136,17 @@ def _lips(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
 
     t_u = np.clip(dy, 0, None) / (upper_h + 0.3)
     t_l = np.clip(-dy, 0, None) / (lower_h + 0.3)
-    width_u = inside ** lp.f("upper_width_exponent", 0.1, 2)
-    width_l = inside ** lp.f("lower_width_exponent", 0.1, 2)
+    # Across the mouth: full in the middle, falling smoothly (zero slope at both ends) to
+    # nothing a little beyond the corners.
+    width_u = 1 - smoothstep(lp.f("upper_flat", 0.0, 0.95), lp.f("upper_reach", 1.0, 1.6), u)
+    width_l = 1 - smoothstep(lp.f("lower_flat", 0.0, 0.95), lp.f("lower_reach", 1.0, 1.6), u)
     # Both lips start from the same depth at the slit (they meet there at rest).
     start = 0.5 * (amp_u * width_u * edge_u + amp_l * width_l * edge_l)
-    up = profile(t_u, up_peak, amp_u * width_u, start, fall_u) + roll * width_u * np.exp(-(((t_u - 1) / 0.12) ** 2))
-    lo = profile(t_l, lo_peak, amp_l * width_l, start, fall_l) + roll * 0.6 * width_l * np.exp(-(((t_l - 1) / 0.12) ** 2))
+    up = profile(t_u, up_peak, amp_u * width_u, start, fall_u) + roll * width_u * np.exp(-(((t_u - 1) / 0.2) ** 2))
+    lo = profile(t_l, lo_peak, amp_l * width_l, start, fall_l) + roll * 0.6 * width_l * np.exp(-(((t_l - 1) / 0.2) ** 2))
     d = np.where(dy >= 0, up, lo)
     # Corners (modiolus): the skin just beyond each commissure dips a little.
-    corner = np.exp(-(((np.abs(x) - hw - 1.5) / 3.0) ** 2 + (dy / 3.5) ** 2))
+    corner = np.exp(-(((np.abs(x) - hw - 1.5) / 4.0) ** 2 + (dy / 4.5) ** 2))
     return d - lp.f("corner_dimple", 0, 3) * corner
 
 
@@ -180,6 +181,9 @@ def _nose(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
     out = body
     for sgn in (1.0, -1.0):
         rho = np.sqrt(((x - sgn * ax) / rx) ** 2 + ((y - ay) / ry) ** 2)
-        lobe = ala_h * np.clip(1 - rho * rho, 0, None) ** 1.5
-        out = _smax(out, lobe, 1.5) - groove * np.exp(-(((rho - 1.05) / 0.18) ** 2)) * (y < y_t + 4)
+        lobe = ala_h * np.clip(1 - rho * rho, 0, None) ** 2
+        # The alar crease runs around the lobe's upper and outer side (not under it).
+        upper_side = smoothstep(-0.6, 0.3, (y - ay) / ry + 0.5 * np.abs(x - sgn * ax) / rx)
+        crease = groove * np.exp(-(((rho - 1.0) / n.f("alar_groove_width", 0.05, 1.0)) ** 2)) * upper_side
+        out = _smax(out, lobe, 2.0) - crease
     return out

@@ -72,21 +72,40 @@ def smax(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
 @dataclass(frozen=True)
 class Front:
     """The front of the face as a solid: behind the height field
-    ``z = Z(y) - x^2 / (2 R(y))`` (Z through the plan's midline landmarks, R the lateral
-    radius of curvature at each height) and inside an envelope ellipsoid, smoothly joined."""
+    ``z = Z(x, y) - x^2 / (2 R(y))`` and inside an envelope ellipsoid, smoothly joined.
+    Z is the midline profile through the plan's landmarks at x = 0; its detail (the
+    difference from a smoothed profile: folds, the chin's prominence) fades with a Gaussian
+    across x, so a fold at the midline does not run across the whole face."""
 
     y: np.ndarray  # fine table of heights (ascending)
     z: np.ndarray  # midline depth at each
+    z_smooth: np.ndarray  # the same profile smoothed: what the face is away from the midline
+    detail_width: float  # the profile's detail (folds, chin) fades over this half width
     radius: np.ndarray  # lateral radius of curvature at each
-    centre: tuple
-    radii: tuple
+    outline_y: float  # the face's outline seen from the front: an ellipse about this height
+    outline_half_height: float
+    outline_half_width: float  # at its middle ...
+    outline_chin_half_width: float  # ... tapering to this at its bottom
+    back_z: float  # the front mass ends behind this (hidden inside the head)
     blend: float
 
+    def outline(self, p: np.ndarray) -> np.ndarray:
+        """Approximate signed distance to the outline cylinder (x-y ellipse, any z) and the
+        back plane."""
+        dy = (p[:, 1] - self.outline_y) / self.outline_half_height
+        taper = smoothstep(0.0, -1.0, dy)
+        rx = self.outline_half_width + (self.outline_chin_half_width - self.outline_half_width) * taper
+        q = np.sqrt((p[:, 0] / rx) ** 2 + dy * dy)
+        side = (q - 1.0) * np.minimum(rx, self.outline_half_height)
+        return smax(side, self.back_z - p[:, 2], self.blend)
+
     def distance(self, p: np.ndarray) -> np.ndarray:
-        zmid = np.interp(p[:, 1], self.y, self.z)
+        zs = np.interp(p[:, 1], self.y, self.z_smooth)
+        fade = np.exp(-0.5 * (p[:, 0] / self.detail_width) ** 2)
+        zmid = zs + (np.interp(p[:, 1], self.y, self.z) - zs) * fade
         rad = np.interp(p[:, 1], self.y, self.radius)
         height = (p[:, 2] - (zmid - p[:, 0] ** 2 / (2.0 * rad))) / np.sqrt(1.0 + (p[:, 0] / rad) ** 2)
-        return smax(height, sd_ellipsoid(p, self.centre, self.radii), self.blend)
+        return smax(height, self.outline(p), self.blend)
 
 
 @dataclass(frozen=True)
@@ -162,18 +181,43 @@ def head_shape(plan: Plan, h: Section) -> HeadShape:
     return HeadShape(tuple(terms), blends)
 
 
-def _front(plan: Plan, fr: Section) -> Front:
-    """The front height field: midline depths at the plan's landmarks (PCHIP through them)."""
-    from scipy.interpolate import PchipInterpolator
+def pchip(xk: np.ndarray, yk: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Monotone piecewise-cubic interpolation (Fritsch-Carlson) of (xk, yk) at x (clamped):
+    C1, and no overshoot between knots."""
+    xk, yk = np.asarray(xk, dtype=np.float64), np.asarray(yk, dtype=np.float64)
+    h = np.diff(xk)
+    delta = np.diff(yk) / h
+    d = np.zeros_like(yk)
+    same = delta[:-1] * delta[1:] > 0
+    w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
+    d[1:-1] = np.where(same, inner, 0.0)
+    d[0], d[-1] = delta[0], delta[-1]
+    x = np.clip(x, xk[0], xk[-1])
+    k = np.clip(np.searchsorted(xk, x) - 1, 0, len(h) - 1)
+    t = (x - xk[k]) / h[k]
+    t2, t3 = t * t, t * t * t
+    return (
+        (2 * t3 - 3 * t2 + 1) * yk[k]
+        + (t3 - 2 * t2 + t) * h[k] * d[k]
+        + (-2 * t3 + 3 * t2) * yk[k + 1]
+        + (t3 - t2) * h[k] * d[k + 1]
+    )
 
+
+def _front(plan: Plan, fr: Section) -> Front:
+    """The front height field: midline depths at the plan's landmarks (monotone cubic)."""
     lip_base = fr.f("lip_base_behind", 0, 10)
     knots = [
         (plan.y_gnathion - fr.f("below_gnathion", 0, 30), plan.z_pogonion - fr.f("under_chin_back", 0, 40)),
         (plan.y_gnathion + fr.f("pogonion_above_gnathion", 2, 30), plan.z_pogonion + plan.chin),
         (plan.y_stomion - plan.lower_vermilion - fr.f("sublabiale_below_lip", 0, 15), plan.z_sublabiale),
-        # One knot for the mouth: the lips themselves are a feature (a knot per lip here
-        # would crease the whole face at the lips' heights, the field being swept across x).
-        (plan.y_stomion, 0.5 * (plan.z_labrale_sup + plan.z_labrale_inf) - lip_base),
+        # The lips' profile (their detail fades across x, so it stays at the mouth); the lip
+        # feature adds the vermilion's own roll on top.
+        (plan.y_stomion - 0.5 * plan.lower_vermilion, plan.z_labrale_inf - lip_base),
+        (plan.y_stomion, plan.z_stomion - lip_base),
+        (plan.y_stomion + 0.5 * plan.upper_vermilion, plan.z_labrale_sup - lip_base),
         (plan.y_subnasale, plan.z_subnasale - fr.f("under_nose_behind", 0, 15)),
         (plan.y_nasion, plan.z_nasion),
         (plan.y_glabella, plan.z_glabella),
@@ -183,19 +227,28 @@ def _front(plan: Plan, fr: Section) -> Front:
     if np.any(np.diff(ky) <= 0):
         raise fr.table.error(fr.key("sublabiale_below_lip"), "the midline landmarks are out of order (check the conformation heights)")
     y = np.arange(ky[0] - 60.0, ky[-1] + 60.0, 0.5)
-    z = PchipInterpolator(ky, kz, extrapolate=True)(np.clip(y, ky[0], ky[-1]))
+    z = pchip(ky, kz, y)
     # Beyond the end knots, continue along the end slopes.
     z = np.where(y < ky[0], kz[0] + (y - ky[0]) * fr.f("under_chin_slope", 0, 3), z)
     ry = [plan.y_gnathion, plan.y_stomion, plan.y_subnasale, 0.0, plan.y_glabella + 30]
     rr = [fr.f("radius_chin", 10, 200), fr.f("radius_mouth", 10, 200), fr.f("radius_nose", 10, 200), fr.f("radius_eyes", 10, 300), fr.f("radius_forehead", 10, 300)]
     env = fr.sub("envelope")
-    radius = PchipInterpolator(ry, rr)(np.clip(y, ry[0], ry[-1]))
+    radius = pchip(ry, rr, y)
+    sigma = fr.f("profile_smoothing", 1, 40) / 0.5  # in table steps (0.5 mm)
+    k = np.arange(-int(3 * sigma), int(3 * sigma) + 1)
+    kern = np.exp(-0.5 * (k / sigma) ** 2)
+    z_smooth = np.convolve(np.pad(z, len(k) // 2, mode="edge"), kern / kern.sum(), mode="valid")
     return Front(
         y,
         z,
+        z_smooth,
+        fr.f("detail_half_width", 5, 80),
         radius,
-        (0.0, env.f("y", -120, 60), env.f("z", -100, 80)),
-        (plan.face_half_width * env.f("width_per_face", 0.5, 1.5), env.f("half_height", 40, 200), env.f("half_depth", 40, 200)),
+        env.f("y", -120, 60),
+        env.f("half_height", 40, 200),
+        plan.face_half_width * env.f("width_per_face", 0.5, 1.5),
+        plan.mandible_half_width * env.f("chin_width_per_mandible", 0.1, 1.5),
+        env.f("back_z", -150, 80),
         env.f("blend", 1, 40),
     )
 
@@ -286,7 +339,7 @@ def _ray_exit(shape: HeadShape, centre: np.ndarray, d: np.ndarray, length: float
     """(rows, cols) distance along each ray of the grid d (rows, cols, 3) to the last crossing
     of the surface.
 
-    Every third ray of every third row is marched from outside inward (3 mm steps) and
+    Every third ray of every third row is marched from outside inward (4 mm steps) and
     bisected; the others start from the interpolated distance, bracketed 8 mm either side.
     A bracket that does not straddle the surface (a feature finer than the coarse grid) falls
     back to marching that ray.
@@ -295,7 +348,7 @@ def _ray_exit(shape: HeadShape, centre: np.ndarray, d: np.ndarray, length: float
     jr = np.unique(np.r_[np.arange(0, rows, 3), rows - 1])
     ic = np.arange(0, cols, 3)
     coarse = d[np.ix_(jr, ic)].reshape(-1, 3)
-    lo, hi = _march(shape, centre, coarse, length, 3.0)
+    lo, hi = _march(shape, centre, coarse, length, 4.0)
     tc = _bisect(shape, centre, coarse, lo, hi, 12).reshape(len(jr), len(ic))
     # Interpolate over rows, then around the (wrapping) columns.
     t_rows = np.stack([np.interp(np.arange(rows), jr, tc[:, k]) for k in range(len(ic))], 1)

@@ -64,6 +64,9 @@ def paint_skin(
         s = fis.signed_distance(u, v)
         up, _ = fis.arcs(u)
         above = v > up - 0.5
+        # The orbit's shadow: real eyes sit in a darker socket (the key light rarely reaches it).
+        socket = np.exp(-((np.clip(s, 0, None) / p.f("socket_width", 1, 20)) ** 2)) * (s > -1.0)
+        out = out * (1 - p.f("socket_shadow", 0, 0.9) * socket * front)[:, None]
         crease = np.exp(-(((s - p.f("crease_above_border", 0, 8)) / p.f("crease_width", 0.3, 6)) ** 2)) * above
         out = _mix(out, c.vec("lid_crease", 3, 0, 1), p.f("crease_amount", 0, 1) * crease * front)
         lash = np.exp(-((s / p.f("lower_lash_width", 0.1, 3)) ** 2)) * ~above * (s > -0.5)
