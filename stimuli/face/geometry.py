@@ -83,6 +83,22 @@ def intersecting_pairs(
         for b in range(3):
             shared |= fw[i, a] == fw[j, b]
     i, j = i[~shared], j[~shared]
+    # Cheap rejections first: bounding boxes apart, or one triangle wholly on one side of the
+    # other's plane (Moller 1997).
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    keep = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
+    i, j = i[keep], j[keep]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+
+    def straddles(p_, q_):
+        side = np.einsum("mkj,mj->mk", tri[q_] - tri[p_][:, :1, :], normal[p_])
+        scale = np.linalg.norm(normal[p_], axis=1)[:, None] * 1e-9
+        return ~(np.all(side > scale, axis=1) | np.all(side < -scale, axis=1))
+
+    keep = straddles(i, j)
+    i, j = i[keep], j[keep]
+    keep = straddles(j, i)
+    i, j = i[keep], j[keep]
     hit = np.zeros(len(i), dtype=bool)
     ti, tj = tri[i], tri[j]
     for k in range(3):
@@ -142,3 +158,40 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
         if len(loop) >= 3:
             loops.append(np.asarray(loop, dtype=np.int64))
     return sorted(loops, key=len, reverse=True)
+
+
+def point_triangle_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(M,) distance from each point to the nearest triangle of the mesh (brute force over the
+    triangles whose bounding box lies within reach; exact, Ericson's closest-point regions)."""
+    p = np.asarray(points, dtype=np.float64)
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    out = np.full(len(p), np.inf)
+    for k in range(0, len(p), 64):
+        q = p[k : k + 64][:, None, :]  # (m, 1, 3)
+        a, b, c = tri[None, :, 0], tri[None, :, 1], tri[None, :, 2]
+        ab, ac, ap = b - a, c - a, q - a
+        d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
+        bp = q - b
+        d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
+        cp = q - c
+        d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
+        va = d3 * d6 - d5 * d4
+        vb = d5 * d2 - d1 * d6
+        vc = d1 * d4 - d3 * d2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            denom = 1.0 / (va + vb + vc)
+            v = vb * denom
+            w = vc * denom
+            closest = a + ab * v[..., None] + ac * w[..., None]  # interior
+            t_ab = np.clip(d1 / (d1 - d3), 0, 1)
+            t_ac = np.clip(d2 / (d2 - d6), 0, 1)
+            t_bc = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
+        edge_ab = a + ab * t_ab[..., None]
+        edge_ac = a + ac * t_ac[..., None]
+        edge_bc = b + (c - b) * t_bc[..., None]
+        cand = [closest, edge_ab, edge_ac, edge_bc, a + 0 * q, b + 0 * q, c + 0 * q]
+        inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+        dist = [np.where(inside, np.linalg.norm(q - closest, axis=-1), np.inf)]
+        dist += [np.linalg.norm(q - e, axis=-1) for e in cand[1:]]
+        out[k : k + 64] = np.min(np.stack(dist, 0), axis=(0, 2))
+    return out
