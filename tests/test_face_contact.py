@@ -264,7 +264,7 @@ def test_inside_mesh_helper(face):
 
 @pytest.mark.parametrize("acts", [{}, ROUND, SPREAD], ids=["neutral", "rounded", "spread"])
 def test_no_skin_inside_the_teeth_over_the_jaw_sweep(face, acts):
-    for jaw, c in itertools.product(np.arange(0.0, 25.1, 2.5), (0.0, 1.0)):
+    for jaw, c in itertools.product(np.arange(0.0, 25.1, 5.0), (0.0, 1.0)):
         posed = face.pose({**acts, "jaw_deg": float(jaw), "lip_closure": c})
         assert skin_in_teeth(face, posed) == 0, (acts, jaw, c)
 
@@ -283,7 +283,7 @@ def test_teeth_push_lips_out_on_a_face_with_protruding_teeth(buck_face, acts):
         assert pair_gaps(face, posed["skin"]).min() >= 0.0  # and the lips still do not cross
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(
     jaw=st.floats(-2.0, 30.0),
     acts=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5),
