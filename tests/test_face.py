@@ -69,7 +69,11 @@ def test_mesh_is_denser_around_the_lips(face):
     length = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
     corner = face.landmarks["mouth_corner_l"]
     centre = 0.5 * (face.landmarks["upper_lip_inner"] + face.landmarks["lower_lip_inner"])
-    lips = (np.abs(mid[:, 0]) < corner[0]) & (np.abs(mid[:, 1] - centre[1]) < 8) & (mid[:, 2] > centre[2] - 6)
+    lips = (
+        (np.abs(mid[:, 0]) < corner[0])
+        & (np.abs(mid[:, 1] - centre[1]) < 8)
+        & (mid[:, 2] > centre[2] - 6)
+    )
     cheeks = (np.abs(mid[:, 0]) > 45) & (np.abs(mid[:, 1] - centre[1]) < 30) & (mid[:, 2] > 0)
     assert np.median(length[lips]) < 0.6 * np.median(length[cheeks])
     assert np.median(length[lips]) < 1.2
@@ -204,7 +208,15 @@ def _measures(face) -> dict[str, float]:
         "nose_height": float(lm["nasion"][1] - lm["subnasale"][1]),
         # go-go: the lower face's width just above the jaw's lower border, in front of the
         # condyles (so the neck behind does not count).
-        "jaw_width": float(np.ptp(v[(np.abs(v[:, 1] - (lm["gnathion"][1] + 22)) < 1.5) & (v[:, 2] > lm["condyle_l"][2]), 0])),
+        "jaw_width": float(
+            np.ptp(
+                v[
+                    (np.abs(v[:, 1] - (lm["gnathion"][1] + 22)) < 1.5)
+                    & (v[:, 2] > lm["condyle_l"][2]),
+                    0,
+                ]
+            )
+        ),
         "alae_depth": float(alae[:, 2].max() - alae[:, 2].min()) if len(alae) else 0.0,
     }
 
@@ -242,5 +254,7 @@ def test_face_table_errors_cite_file_and_key(tmp_path):
         load_face(bad2)
     child = tmp_path / "mine.toml"
     child.write_text('extends = "child"\n[conformation]\nchin = 99.0\n')
-    with pytest.raises(LipstimError, match=r"mine\.toml \(over .*child\.toml.*'conformation\.chin'"):
+    with pytest.raises(
+        LipstimError, match=r"mine\.toml \(over .*child\.toml.*'conformation\.chin'"
+    ):
         load_face(child)

@@ -59,7 +59,9 @@ def mouth_region(face, posed):
     lm = face.landmarks
     c = 0.5 * (lm["upper_lip_inner"] + lm["lower_lip_inner"])
     lo, hi = c - [45.0, 45.0, 70.0], c + [45.0, 35.0, 40.0]
-    parts = {k: (posed[k], faces_in_box(posed[k], face.parts[k].faces, lo, hi)) for k in MOUTH_PARTS}
+    parts = {
+        k: (posed[k], faces_in_box(posed[k], face.parts[k].faces, lo, hi)) for k in MOUTH_PARTS
+    }
     return combine(parts)
 
 
@@ -86,9 +88,20 @@ def test_no_self_intersections_in_speech_and_expressive_poses():
     face = load_face("default")
     for values in (
         {"jaw_deg": 14.0, "risorius_l": 0.1, "risorius_r": 0.1},  # AA
-        {"jaw_deg": 3.0, "risorius_l": 0.7, "risorius_r": 0.7, "zygomatic_major_l": 0.3, "zygomatic_major_r": 0.3},
+        {
+            "jaw_deg": 3.0,
+            "risorius_l": 0.7,
+            "risorius_r": 0.7,
+            "zygomatic_major_l": 0.3,
+            "zygomatic_major_r": 0.3,
+        },
         {"jaw_deg": 4.0, "orbicularis_oris": 1.0},  # UW
-        {"jaw_deg": 2.0, "labiodental": 1.0, "levator_labii_superioris_l": 0.25, "levator_labii_superioris_r": 0.25},
+        {
+            "jaw_deg": 2.0,
+            "labiodental": 1.0,
+            "levator_labii_superioris_l": 0.25,
+            "levator_labii_superioris_r": 0.25,
+        },
         {"jaw_deg": 5.0, "tongue_tip_protrude": 1.0},  # TH
         {"jaw_deg": 3.0, "tongue_tip_raise": 1.0},  # T
         {"jaw_deg": 4.0, "tongue_body_height": 1.0, "tongue_body_back": 0.6},  # K
@@ -103,6 +116,8 @@ def test_jaw_sweep_never_makes_lips_and_teeth_intersect():
     for jaw in np.arange(0.0, 25.01, 2.5):
         posed = face.pose({"jaw_deg": float(jaw)})
         v, f, owner = mouth_region(face, posed)
-        keep = np.isin(owner, [MOUTH_PARTS.index(k) for k in ("skin", "teeth_upper", "teeth_lower")])
+        keep = np.isin(
+            owner, [MOUTH_PARTS.index(k) for k in ("skin", "teeth_upper", "teeth_lower")]
+        )
         pairs = intersecting_pairs(v, f[keep])
         assert pairs.size == 0, jaw

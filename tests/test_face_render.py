@@ -42,7 +42,9 @@ def flat(face, colours: dict):
         col = face.parts["skin"].colours
         lip_c = col[int(face.landmarks["lower_lip_outer_index"])]
         v = face.parts["skin"].vertices
-        cheek = np.argmin(np.linalg.norm(v - (face.landmarks["mouth_corner_l"] + [10.0, 15.0, 0.0]), axis=1))
+        cheek = np.argmin(
+            np.linalg.norm(v - (face.landmarks["mouth_corner_l"] + [10.0, 15.0, 0.0]), axis=1)
+        )
         lip = np.linalg.norm(col - lip_c, axis=1) < np.linalg.norm(col - col[cheek], axis=1)
         out["skin"].colours[lip] = colours["lips"]
     return out
@@ -61,12 +63,15 @@ def project(view, points, size):
 def detect(cascade_name, image, neighbours=3):
     cascade = cv2.CascadeClassifier(cv2.data.haarcascades + cascade_name)
     grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
-    return cascade.detectMultiScale(grey, scaleFactor=1.1, minNeighbors=neighbours, minSize=(80, 80))
+    return cascade.detectMultiScale(
+        grey, scaleFactor=1.1, minNeighbors=neighbours, minSize=(80, 80)
+    )
 
 
 @pytest.mark.parametrize(
     "name, view",
-    [(name, "front") for name in PRESETS] + [("default", "three-quarter"), ("child", "three-quarter")],
+    [(name, "front") for name in PRESETS]
+    + [("default", "three-quarter"), ("child", "three-quarter")],
 )
 def test_frontal_detector_finds_the_face_open_and_closed(name, view):
     face = load_face(name)
@@ -76,17 +81,32 @@ def test_frontal_detector_finds_the_face_open_and_closed(name, view):
         assert len(found) >= 1, (name, view, label)
         # ... around the face: the box holds both eyes and the mouth.
         x, y, w, h = max(found, key=lambda b: b[2] * b[3])
-        pts = project(cam, [face.landmarks["eye_centre_l"], face.landmarks["eye_centre_r"], face.landmarks["upper_lip_inner"]], (640, 480))
-        assert np.all((pts[:, 0] > x) & (pts[:, 0] < x + w) & (pts[:, 1] > y) & (pts[:, 1] < y + h)), (name, view, label)
+        pts = project(
+            cam,
+            [
+                face.landmarks["eye_centre_l"],
+                face.landmarks["eye_centre_r"],
+                face.landmarks["upper_lip_inner"],
+            ],
+            (640, 480),
+        )
+        assert np.all(
+            (pts[:, 0] > x) & (pts[:, 0] < x + w) & (pts[:, 1] > y) & (pts[:, 1] < y + h)
+        ), (name, view, label)
 
 
-@pytest.mark.xfail(reason="the profile cascade does not find the built-in faces yet (see docs/faces.md)", strict=False)
+@pytest.mark.xfail(
+    reason="the profile cascade does not find the built-in faces yet (see docs/faces.md)",
+    strict=False,
+)
 @pytest.mark.parametrize("name", ["default"])
 def test_profile_detector_finds_the_face(name):
     face = load_face(name)
     images, _ = renders(face, "profile", [{}, OPEN])
     for image in images:
-        found = [len(detect("haarcascade_profileface.xml", im)) for im in (image, image[:, ::-1].copy())]
+        found = [
+            len(detect("haarcascade_profileface.xml", im)) for im in (image, image[:, ::-1].copy())
+        ]
         assert max(found) >= 1
 
 
@@ -103,11 +123,22 @@ def test_eyes_have_highlights_and_faces_have_distinct_colours():
         assert patch.max() > np.percentile(patch, 75) + 25 and patch.max() > 200, side
     # Distinct colours on screen: skin, lips, teeth and tongue in an open mouth, each measured
     # over its own pixels (found by rendering the parts in flat, unlit key colours).
-    keys = {"skin": (0, 1, 0), "lips": (0, 0, 1), "teeth_upper": (1, 1, 0), "teeth_lower": (1, 1, 0), "tongue": (1, 0, 1)}
+    keys = {
+        "skin": (0, 1, 0),
+        "lips": (0, 0, 1),
+        "teeth_upper": (1, 1, 0),
+        "teeth_lower": (1, 1, 0),
+        "tongue": (1, 0, 1),
+    }
     (open_img,), _ = renders(face, "mouth", [OPEN])
     (key_img,), _ = renders(face, "mouth", [OPEN], parts=flat(face, keys))
     rgb = {}
-    for name, k in (("skin", (0, 1, 0)), ("lips", (0, 0, 1)), ("teeth", (1, 1, 0)), ("tongue", (1, 0, 1))):
+    for name, k in (
+        ("skin", (0, 1, 0)),
+        ("lips", (0, 0, 1)),
+        ("teeth", (1, 1, 0)),
+        ("tongue", (1, 0, 1)),
+    ):
         want = np.asarray(k) > 0
         mask = np.all((key_img > 20) == want, axis=-1) & (key_img.max(axis=-1) > 20)
         assert mask.sum() > 200, name

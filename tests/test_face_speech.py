@@ -19,7 +19,11 @@ PRESETS = ("default", "adult_female", "adult_male", "child")
 # The channel values issue 4 proposes for visemes/data/targets.toml (see docs/faces.md); the
 # shipped table's own values win wherever it already has the channel.
 PROPOSED = {
-    "F": {"labiodental": 1.0, "levator_labii_superioris_l": 0.25, "levator_labii_superioris_r": 0.25},
+    "F": {
+        "labiodental": 1.0,
+        "levator_labii_superioris_l": 0.25,
+        "levator_labii_superioris_r": 0.25,
+    },
     "TH": {"jaw_deg": 5.0, "tongue_tip_protrude": 1.0},
     "T": {"tongue_tip_raise": 1.0},
     "K": {"tongue_body_height": 1.0, "tongue_body_back": 0.6},
@@ -57,13 +61,19 @@ def test_f_brings_the_lower_lip_to_the_upper_incisors(face):
     skin = posed["skin"]
     lo = face.landmarks["lower_lip_region_index"]
     rest = face.parts["skin"].vertices
-    central = lo[(np.abs(rest[lo, 0]) < 6.0) & (rest[lo, 2] > face.landmarks["upper_incisor_edge"][2] - 2)]
-    dist = point_triangle_distance(skin[central], posed["teeth_upper"], face.parts["teeth_upper"].faces)
+    central = lo[
+        (np.abs(rest[lo, 0]) < 6.0) & (rest[lo, 2] > face.landmarks["upper_incisor_edge"][2] - 2)
+    ]
+    dist = point_triangle_distance(
+        skin[central], posed["teeth_upper"], face.parts["teeth_upper"].faces
+    )
     assert dist.min() <= 1.0
     # ... touching, not inside (the crowns are closed surfaces: ray parity).
     from test_face_contact import inside_mesh
 
-    assert not inside_mesh(skin[central], posed["teeth_upper"], face.parts["teeth_upper"].faces).any()
+    assert not inside_mesh(
+        skin[central], posed["teeth_upper"], face.parts["teeth_upper"].faces
+    ).any()
     assert gaps(face, skin).min() >= 0.0
 
 
@@ -158,7 +168,10 @@ def test_eyelids_close_over_the_eyes(face):
         # The lids ride on a shell outside the eyeball: they never cut it.
         for posed in (open_, shut):
             lid = posed["eyelids"][face.eyes.lids[side].weights > 0]
-            assert np.linalg.norm(lid - c, axis=1).min() > np.linalg.norm(face.parts["eyes"].vertices - c, axis=1).min()
+            assert (
+                np.linalg.norm(lid - c, axis=1).min()
+                > np.linalg.norm(face.parts["eyes"].vertices - c, axis=1).min()
+            )
 
 
 def test_upper_lid_covers_one_to_two_mm_of_the_iris(face):

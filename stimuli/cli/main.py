@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from visemes.errors import LipstimError
 
 EPILOG = """\
@@ -140,6 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--method", default="waters-parke", help="blending method (default waters-parke)"
     )
 
+    _face_parsers(sub, common)
+
     sub.add_parser(
         "doctor",
         parents=[common],
@@ -150,6 +154,185 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     return parser
+
+
+def _face_parsers(sub, common) -> None:
+    """The face commands: face, rig, check-rig, still (issue 4)."""
+    raw = argparse.RawDescriptionHelpFormatter
+    p = sub.add_parser(
+        "face",
+        parents=[common],
+        help="list the built-in faces, describe or export one",
+        description="List the built-in faces (one per line, name first), describe one, or "
+        "export its skin as a mesh (PLY, OBJ, GLB) with its landmarks for lipstim rig.",
+        epilog="example:\n  lipstim face --list\n  lipstim face adult_male\n"
+        "  lipstim face child --export child.ply --landmarks child.landmarks.toml",
+        formatter_class=raw,
+    )
+    p.add_argument("name", nargs="?", default="default", help="a built-in face, or a face/rig TOML")
+    p.add_argument("--list", action="store_true", help="list the built-in faces")
+    p.add_argument("--export", type=Path, help="write the skin mesh (.ply, .obj, .glb, .stl)")
+    p.add_argument("--landmarks", type=Path, help="with --export: also write its landmarks file")
+
+    p = sub.add_parser(
+        "rig",
+        parents=[common],
+        help="rig a mesh from a landmarks file",
+        description="Make a rig (TOML) for your own mesh from a landmarks file: units and "
+        "orientation are normalised, the muscles placed from the landmarks by the recipe "
+        "face's rules.  Check it with lipstim check-rig.",
+        epilog="example:\n  lipstim rig head.ply --landmarks head.landmarks.toml -o head.rig.toml\n"
+        "  lipstim rig head.obj --landmarks lm.toml --recipe adult_female -o head.rig.toml",
+        formatter_class=raw,
+    )
+    p.add_argument("mesh", type=Path, help="the mesh (OBJ, PLY, GLB/glTF), mouth cut open")
+    p.add_argument(
+        "--landmarks", required=True, type=Path, help="landmarks TOML (see docs/faces.md)"
+    )
+    p.add_argument("-o", "--output", required=True, type=Path, help="the rig to write (.toml)")
+    p.add_argument(
+        "--recipe", default="default", help="built-in face whose muscles, teeth ... to use"
+    )
+
+    p = sub.add_parser(
+        "check-rig",
+        parents=[common],
+        help="check that a rig is complete and plausible",
+        description="Validate a rig against its mesh and say precisely what is missing or "
+        "implausible (exit status 1 if anything is wrong).",
+        epilog="example:\n  lipstim check-rig head.ply head.rig.toml\n  lipstim check-rig head.rig.toml",
+        formatter_class=raw,
+    )
+    p.add_argument("paths", nargs="+", type=Path, help="[MESH] RIG")
+
+    p = sub.add_parser(
+        "still",
+        parents=[common],
+        help="render one still of a face (PNG)",
+        description="Render one still: a face (built-in, face TOML or rig) in a view, holding a "
+        "phoneme's target and/or an expression.",
+        epilog="example:\n  lipstim still --face child --view three-quarter --phoneme AA -o aa.png\n"
+        "  lipstim still --rig head.rig.toml --expression happiness -o happy.png",
+        formatter_class=raw,
+    )
+    p.add_argument(
+        "--face", default=None, help="built-in face name or a face/rig TOML (default: default)"
+    )
+    p.add_argument("--rig", type=Path, default=None, help="a rig TOML (instead of --face)")
+    p.add_argument("--view", default="front", help="front, three-quarter, profile or mouth")
+    p.add_argument("--phoneme", default=None, help="hold this phoneme's target (ARPAbet, e.g. AA)")
+    p.add_argument(
+        "--expression", default=None, help="add an expression (happiness ... or an action unit)"
+    )
+    p.add_argument(
+        "--size", type=_size, default=(640, 480), help="WIDTHxHEIGHT, even (default 640x480)"
+    )
+    p.add_argument("--gl", choices=("auto", "egl", "osmesa"), default=None, help="OpenGL platform")
+    p.add_argument("-o", "--output", required=True, type=Path, help="the PNG to write")
+
+
+def _face(args) -> int:
+    from stimuli.face.params import list_presets
+
+    if args.list:
+        for name, description in list_presets():
+            print(f"{name:<14} {description}")
+        return 0
+    from stimuli.face.face import load_face
+
+    face = load_face(args.name)
+    if args.export:
+        from stimuli.face.export import export_landmarks, export_mesh
+
+        export_mesh(face, args.export)
+        if args.landmarks:
+            export_landmarks(face, args.landmarks)
+        if not args.quiet:
+            print(f"wrote {args.export}" + (f" and {args.landmarks}" if args.landmarks else ""))
+        return 0
+    if args.landmarks:
+        raise LipstimError(
+            "--landmarks goes with --export (lipstim face NAME --export M.ply --landmarks L.toml)"
+        )
+    print(f"{face.name}: {face.origin}")
+    for name, part in face.parts.items():
+        print(f"  {name:<12} {len(part.vertices):6d} vertices {len(part.faces):6d} triangles")
+    lm = face.landmarks
+    ipd = float(np.linalg.norm(lm["eye_centre_l"] - lm["eye_centre_r"]))
+    print(
+        f"  mouth width {face.lip_width(face.parts['skin'].vertices):.1f} mm, interpupillary {ipd:.1f} mm"
+    )
+    print(f"  muscles: {', '.join(face.muscle_names)}")
+    return 0
+
+
+def _rig(args) -> int:
+    from stimuli.face.usermesh import make_rig
+
+    doc = make_rig(args.mesh, args.landmarks, args.output, recipe=args.recipe)
+    if not args.quiet:
+        print(
+            f"wrote {args.output}: {len(doc['landmarks'])} landmarks, {len(doc['muscles'])} muscles ({args.recipe} recipe)"
+        )
+        print(f"check it with: lipstim check-rig {args.mesh} {args.output}")
+    return 0
+
+
+def _check_rig(args) -> int:
+    from stimuli.face.checkrig import check_rig
+
+    if len(args.paths) > 2:
+        raise LipstimError("check-rig takes [MESH] RIG (one or two paths)")
+    mesh, rig = (args.paths[0], args.paths[1]) if len(args.paths) == 2 else (None, args.paths[0])
+    findings = check_rig(rig, mesh)
+    for line in findings:
+        print(line)
+    errors = sum(line.startswith("error") for line in findings)
+    if not errors and not args.quiet:
+        print(f"{rig}: rig OK ({len(findings)} warnings)")
+    return 1 if errors else 0
+
+
+def _still(args) -> int:
+    from stimuli.encode.colour import transfer_lut
+    from stimuli.encode.frames import write_png
+    from stimuli.face.expressions import combine, expression_values
+    from stimuli.face.face import load_face
+    from stimuli.render.pyrender_adapter import FaceRenderer
+
+    if args.rig is not None and args.face is not None:
+        raise LipstimError("give --face or --rig, not both")
+    face = load_face(str(args.rig) if args.rig is not None else (args.face or "default"))
+    values: dict = {}
+    if args.phoneme:
+        from visemes.targets import load_targets
+
+        targets = load_targets()
+        symbol = args.phoneme.upper().rstrip("012")
+        if symbol not in targets.targets:
+            raise LipstimError(
+                f"unknown phoneme '{args.phoneme}'; valid: {', '.join(targets.targets)}"
+            )
+        values = dict(targets[symbol].values)
+    if args.expression:
+        values = combine(values, expression_values(args.expression, face.channels))
+    if args.output.suffix.lower() != ".png":
+        raise LipstimError(f"output '{args.output}' must end in .png")
+    with FaceRenderer(face.parts, view=args.view, size=args.size, backend=args.gl) as r:
+        image = r.render(face.pose(values))
+        meta = {
+            "lipstim:face": face.name,
+            "lipstim:view": args.view,
+            "lipstim:renderer": r.gl_renderer,
+        }
+    meta["lipstim:pose"] = json.dumps(
+        {k: round(v, 4) for k, v in values.items() if v}, sort_keys=True
+    )
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    write_png(args.output, transfer_lut("gamma-2.2", "srgb")[image], meta)
+    if not args.quiet:
+        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}, {face.name}, {args.view})")
+    return 0
 
 
 def _version() -> str:
@@ -267,6 +450,7 @@ def _doctor(args) -> int:
 
 
 COMMANDS = {"say": _say, "demo": _demo, "phonemes": _phonemes, "tracks": _tracks, "doctor": _doctor}
+COMMANDS.update({"face": _face, "rig": _rig, "check-rig": _check_rig, "still": _still})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,7 +22,11 @@ def assemble(name_or_path: str):
     from stimuli.face.builtin import build_head
     from stimuli.face.face import Face
 
-    ref = Path(name_or_path) if ("/" in name_or_path or name_or_path.endswith(".toml")) else name_or_path
+    ref = (
+        Path(name_or_path)
+        if ("/" in name_or_path or name_or_path.endswith(".toml"))
+        else name_or_path
+    )
     table = load_face_table(ref)
     if table.data.get("meta", {}).get("kind") == RIG_KIND:
         from stimuli.face.usermesh import build_user_face
@@ -37,6 +41,7 @@ def finish(face_cls, reader: Reader, parts: dict, landmarks: dict, info: dict, n
     """Rig, contact and lids on generated or loaded geometry; checks the table's keys."""
     table = reader.table
     scale = face_scale(landmarks, reader["rig"].f("reference_ipd", 40, 90))
+    reader["rig"].f("eye_depth", -200, 200)
     landmarks = derive_landmarks(landmarks, reader["rig_landmarks"], scale)
     skin_model, jaws, record = build_rig(
         reader["muscles"],

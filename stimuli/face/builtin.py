@@ -67,17 +67,27 @@ def build_head(table: DataTable, reader: Reader | None = None):
     grid_row = np.arange(n_grid) // cols
 
     # --- mouth slit and caps ------------------------------------------------------------------
-    skin, faces, slit = lips.cut_slit(carved, faces, rows, cols, grid.mouth_row, plan.mouth_half_width)
+    skin, faces, slit = lips.cut_slit(
+        carved, faces, rows, cols, grid.mouth_row, plan.mouth_half_width
+    )
     # Positions in the features' own domain (the base surface), for painting.
     base = np.vstack([grid.points, grid.points[slit.upper]])
     nrm_all = np.vstack([normals, normals[slit.upper]])
     top_ring = (rows - 1) * cols + np.arange(cols)
     bottom_ring = np.arange(cols)
     apex_top, apex_bottom = len(skin), len(skin) + 1
-    skin = np.vstack([skin, skin[top_ring].mean(axis=0) + [0, 0.5, 0], skin[bottom_ring].mean(axis=0)])
+    skin = np.vstack(
+        [skin, skin[top_ring].mean(axis=0) + [0, 0.5, 0], skin[bottom_ring].mean(axis=0)]
+    )
     base = np.vstack([base, skin[-2:]])
     nrm_all = np.vstack([nrm_all, [[0, 1.0, 0], [0, -1.0, 0]]])
-    faces = np.vstack([faces, head.cap_faces(top_ring, apex_top, True), head.cap_faces(bottom_ring, apex_bottom, False)])
+    faces = np.vstack(
+        [
+            faces,
+            head.cap_faces(top_ring, apex_top, True),
+            head.cap_faces(bottom_ring, apex_bottom, False),
+        ]
+    )
 
     # --- teeth ---------------------------------------------------------------------------------
     t = reader["teeth"]
@@ -86,7 +96,10 @@ def build_head(table: DataTable, reader: Reader | None = None):
     z_lip = float(skin[centre_slit, 2])
     z_up = z_lip - t.f("setback", -15, 30)
     y_up = y_s - t.f("upper_show", -3, 6)
-    colours = {k: reader["colours"].vec(k, 3, 0, 1) for k in ("teeth", "mouth", "gums", "tongue", "tongue_under", "lips", "lining")}
+    colours = {
+        k: reader["colours"].vec(k, 3, 0, 1)
+        for k in ("teeth", "mouth", "gums", "tongue", "tongue_under", "lips", "lining")
+    }
     up_v, up_f, up_c, up_box = teeth.build_arch(t.sub("upper"), y_up, z_up, True, colours["teeth"])
     z_lo = z_up - t.f("overjet", 0, 10)
     y_lo = y_up + t.f("overbite", -3, 6)
@@ -96,16 +109,17 @@ def build_head(table: DataTable, reader: Reader | None = None):
     # --- lips' lining, then which side of the slit each skin vertex is on -----------------------
     n_before = len(skin)
     mouth = reader["mouth"]
-    skin, faces, lining = lips.add_lining(skin, faces, slit, y_s, arches, mouth)
+    loop, side = lips.slit_loop(slit)
+    skin, faces, lining = lips.add_lining(skin, faces, loop, side, y_s, arches, mouth)
     n_lining = len(skin) - n_before
     lining_side = np.repeat(lining.upper_side[None, :], len(lining.rings), 0).ravel()
     lining_low = np.repeat(lining.lower_side[None, :], len(lining.rings), 0).ravel()
     is_lower = np.zeros(len(skin), dtype=bool)
     is_lower[slit.lower] = True
-    is_lower[: n_grid] = grid_row < grid.mouth_row
+    is_lower[:n_grid] = grid_row < grid.mouth_row
     is_lower[n_before:] = lining_low
     is_upper = np.zeros(len(skin), dtype=bool)
-    is_upper[: n_grid] = grid_row > grid.mouth_row
+    is_upper[:n_grid] = grid_row > grid.mouth_row
     is_upper[slit.upper] = True
     is_upper[n_before:] = lining_side
     # Rest positions on the base surface (for painting) for the lining: their own.
@@ -115,7 +129,21 @@ def build_head(table: DataTable, reader: Reader | None = None):
     # --- landmarks -------------------------------------------------------------------------------
     ear_y, ear_z = ears.tragion(plan, reader)
     j = reader["jaw"]
-    landmarks = _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up_box, lo_box, is_upper, is_lower)
+    landmarks = _landmarks(
+        plan,
+        skin,
+        slit,
+        lining,
+        centre_slit,
+        y_up,
+        z_up,
+        y_lo,
+        z_lo,
+        up_box,
+        lo_box,
+        is_upper,
+        is_lower,
+    )
     ev = eyes.build_eyes(plan, reader, fis)
     ear_v, ear_f, ear_c, tragi = ears.build_ears(plan, reader, carved)
     for side, sgn in (("l", 1.0), ("r", -1.0)):
@@ -141,8 +169,13 @@ def build_head(table: DataTable, reader: Reader | None = None):
     # --- colours --------------------------------------------------------------------------------
     skin_col = paint.paint_skin(plan, reader, skin, base, nrm_all, fis)
     depth = np.zeros(len(skin))
-    depth[n_before:] = np.repeat(np.arange(1, len(lining.rings) + 1) / len(lining.rings), lining.loop.size)
-    lining_col = colours["lips"] + (colours["lining"] - colours["lips"]) * np.clip(depth, 0, 1)[:, None] ** 0.7
+    depth[n_before:] = np.repeat(
+        np.arange(1, len(lining.rings) + 1) / len(lining.rings), lining.loop.size
+    )
+    lining_col = (
+        colours["lips"]
+        + (colours["lining"] - colours["lips"]) * np.clip(depth, 0, 1)[:, None] ** 0.7
+    )
     skin_col[n_before:] = lining_col[n_before:]
 
     def part(name, verts, f, col, material):
@@ -181,7 +214,21 @@ def build_head(table: DataTable, reader: Reader | None = None):
     return parts, landmarks, info
 
 
-def _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up_box, lo_box, is_upper, is_lower):
+def _landmarks(
+    plan,
+    skin,
+    slit,
+    lining,
+    centre_slit,
+    y_up,
+    z_up,
+    y_lo,
+    z_lo,
+    up_box,
+    lo_box,
+    is_upper,
+    is_lower,
+):
     """Skin landmarks by index and as points; the incisor edges at the midline."""
     mid = np.flatnonzero(np.abs(skin[:, 0]) < 0.05)
     front = mid[skin[mid, 2] > 0]
@@ -190,7 +237,11 @@ def _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up
         return int(front[np.argmin(np.abs(skin[front, 1] - y) - 1e-3 * skin[front, 2])])
 
     lower_inner = slit.lower[np.flatnonzero(slit.upper == centre_slit)[0]]
-    chin_i = int(front[np.argmax(skin[front, 2] - 1e3 * (np.abs(skin[front, 1] - (plan.y_gnathion + 10)) > 12))])
+    chin_i = int(
+        front[
+            np.argmax(skin[front, 2] - 1e3 * (np.abs(skin[front, 1] - (plan.y_gnathion + 10)) > 12))
+        ]
+    )
     nose_i = int(front[np.argmax(skin[front, 2])])
     lm = {
         "mouth_corner_l_index": np.array(slit.corner_l),
@@ -210,7 +261,16 @@ def _landmarks(plan, skin, slit, lining, centre_slit, y_up, z_up, y_lo, z_lo, up
         "upper_incisor_edge": np.array([0.0, y_up, z_up]),
         "lower_incisor_edge": np.array([0.0, lo_box["y_top"], z_lo]),
     }
-    for key in ("mouth_corner_l", "mouth_corner_r", "upper_lip_inner", "lower_lip_inner", "upper_lip_outer", "lower_lip_outer", "nose_tip", "chin"):
+    for key in (
+        "mouth_corner_l",
+        "mouth_corner_r",
+        "upper_lip_inner",
+        "lower_lip_inner",
+        "upper_lip_outer",
+        "lower_lip_outer",
+        "nose_tip",
+        "chin",
+    ):
         lm[key] = skin[int(lm[f"{key}_index"])].copy()
     lm["subnasale"] = skin[nearest_y(plan.y_subnasale)].copy()
     lm["nasion"] = skin[nearest_y(plan.y_nasion)].copy()

@@ -239,7 +239,9 @@ class FaceContact:
             # The lips' inner lining follows its own column's contour vertex (by topology:
             # the nearest contour vertex in space can be another column's as the lining
             # rolls in), fading with rest distance from it.
-            self._lining_spread(rest, np.asarray(rings), landmarks["mouth_loop_index"], upper, lower, wu, wl)
+            self._lining_spread(
+                rest, np.asarray(rings), landmarks["mouth_loop_index"], upper, lower, wu, wl
+            )
         contour = np.concatenate([upper, lower])
         wu[contour] = 0.0
         wl[contour] = 0.0
@@ -308,7 +310,9 @@ class FaceContact:
             else:
                 continue
             d = np.linalg.norm(rest[rings[:, c]] - rest[v], axis=1)
-            w[rings[:, c], k] = np.cos(0.5 * np.pi * np.clip(d / radius, 0.0, 1.0))  # as falloff_spread
+            w[rings[:, c], k] = np.cos(
+                0.5 * np.pi * np.clip(d / radius, 0.0, 1.0)
+            )  # as falloff_spread
 
     # --- the two constraints -----------------------------------------------------------------
 
@@ -338,7 +342,11 @@ class FaceContact:
         # arch back; the teeth push keeps any part that meets the arch outside it).
         x0 = np.clip(x, -p.labiodental_flat_mm, p.labiodental_flat_mm)
         target = np.stack(
-            [x, np.full_like(x, arch.y_bottom + p.labiodental_lift_mm), arch.front_z(x0) + p.teeth_margin_mm],
+            [
+                x,
+                np.full_like(x, arch.y_bottom + p.labiodental_lift_mm),
+                arch.front_z(x0) + p.teeth_margin_mm,
+            ],
             -1,
         )
         # Never above the upper lip's contour.

@@ -41,7 +41,9 @@ def build_ears(plan: Plan, reader: Reader, skin: np.ndarray):
     # Relief of the lateral face.
     rim = helix * np.exp(-(((R - 0.9) / 0.09) ** 2)) * (np.sin(S) > -0.6)
     ridge = anti * np.exp(-(((R - 0.58) / 0.1) ** 2)) * np.clip(np.cos(S - 0.9), 0, None)
-    cav = concha * np.exp(-(((a + 0.12 * width) / (0.2 * width)) ** 2 + ((b + 0.05 * length) / (0.17 * length)) ** 2))
+    cav = concha * np.exp(
+        -(((a + 0.12 * width) / (0.2 * width)) ** 2 + ((b + 0.05 * length) / (0.17 * length)) ** 2)
+    )
     front_c = rim + ridge - cav + thick * 0.5 * np.sqrt(np.clip(1 - R**2, 0, 1))
     back_c = -thick * 0.5 * np.sqrt(np.clip(1 - R**2, 0, 1))
     ear_c, canal_c = col.vec("ears", 3, 0, 1), col.vec("mouth", 3, 0, 1)
@@ -51,16 +53,16 @@ def build_ears(plan: Plan, reader: Reader, skin: np.ndarray):
     verts, faces, cols, tragi = [], [], [], {}
     # Grid indices: centre, then rings x segments; front sheet then back sheet sharing the rim.
     n = n_r * n_a
-    for k, sgn in enumerate((1.0, -1.0)):
+    for sgn in (1.0, -1.0):
         near = (np.abs(skin[:, 1] - y_t) < 6) & (np.abs(skin[:, 2] - z_t) < 6)
         x_side = sgn * np.max(sgn * skin[near, 0]) if near.any() else sgn * plan.head_half_width
         tragi["l" if sgn > 0 else "r"] = np.array([x_side, y_t, z_t])
         up = np.array([0.0, np.cos(lean), -np.sin(lean)])
         back = np.array([0.0, -np.sin(lean), -np.cos(lean)])
         out = np.array([sgn, 0.0, 0.0])
-        centre = np.array([x_side - sgn * e.f("sunk", 0, 15), y_t + e.f("centre_above_tragion", -20, 30), z_t]) - back * (
-            0.5 * width - e.f("front_overlap", 0, 20)
-        )
+        centre = np.array(
+            [x_side - sgn * e.f("sunk", 0, 15), y_t + e.f("centre_above_tragion", -20, 30), z_t]
+        ) - back * (0.5 * width - e.f("front_overlap", 0, 20))
         off = (a + 0.5 * width) * np.tan(stand)  # the back edge stands off the head
         fv = centre + a[..., None] * back + b[..., None] * up + (front_c + off)[..., None] * out
         bv = centre + a[..., None] * back + b[..., None] * up + (back_c + off)[..., None] * out
@@ -78,7 +80,10 @@ def build_ears(plan: Plan, reader: Reader, skin: np.ndarray):
             tri = [np.stack([np.full(n_a, apex), grid[0], np.roll(grid[0], -1)], -1)]
             for j in range(n_r - 1):
                 a0, a1 = grid[j], grid[j + 1]
-                tri += [np.stack([a0, a1, np.roll(a1, -1)], -1), np.stack([a0, np.roll(a1, -1), np.roll(a0, -1)], -1)]
+                tri += [
+                    np.stack([a0, a1, np.roll(a1, -1)], -1),
+                    np.stack([a0, np.roll(a1, -1), np.roll(a0, -1)], -1),
+                ]
             tri = np.vstack(tri)
             # Orient: front sheet faces outward (+out), back sheet toward the head.
             nrm = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])
@@ -88,5 +93,14 @@ def build_ears(plan: Plan, reader: Reader, skin: np.ndarray):
             fl.append(tri)
         faces.append(np.vstack(fl) + base)
         verts.append(v)
-        cols.append(np.vstack([front_col.reshape(-1, 3), np.broadcast_to(ear_c, (n - n_a, 3)), ear_c * 0.55, ear_c]))
+        cols.append(
+            np.vstack(
+                [
+                    front_col.reshape(-1, 3),
+                    np.broadcast_to(ear_c, (n - n_a, 3)),
+                    ear_c * 0.55,
+                    ear_c,
+                ]
+            )
+        )
     return np.vstack(verts), np.vstack(faces), np.vstack(cols), tragi

@@ -74,8 +74,11 @@ def fissure(plan: Plan, reader: Reader) -> Fissure:
         u_lateral=plan.lateral_canthus_x - plan.eye_x,
         v_medial=e.f("medial_canthus_y", -6, 6),
         v_lateral=e.f("lateral_canthus_y", -6, 8),
-        upper=e.f("upper_border_y", 2, 14) - e.f("medial_canthus_y", -6, 6) * 0.5 - e.f("lateral_canthus_y", -6, 8) * 0.5,
-        lower=-e.f("lower_border_y", -14, -2) + 0.5 * (e.f("medial_canthus_y", -6, 6) + e.f("lateral_canthus_y", -6, 8)),
+        upper=e.f("upper_border_y", 2, 14)
+        - e.f("medial_canthus_y", -6, 6) * 0.5
+        - e.f("lateral_canthus_y", -6, 8) * 0.5,
+        lower=-e.f("lower_border_y", -14, -2)
+        + 0.5 * (e.f("medial_canthus_y", -6, 6) + e.f("lateral_canthus_y", -6, 8)),
         upper_peak=e.f("upper_peak", 0.2, 0.8),
         lower_peak=e.f("lower_peak", 0.2, 0.8),
         upper_fullness=e.f("upper_fullness", 0.3, 3.0),
@@ -129,7 +132,9 @@ class Eyes:
     def lid_positions(self, close: dict[str, float], raise_: dict[str, float]) -> np.ndarray:
         out = self.lid_vertices
         for side, hinge in self.lids.items():
-            angle = close.get(side, 0.0) * self.close_deg[side] - raise_.get(side, 0.0) * self.raise_deg
+            angle = (
+                close.get(side, 0.0) * self.close_deg[side] - raise_.get(side, 0.0) * self.raise_deg
+            )
             if angle != 0.0:
                 out = hinge.rotate(out, angle)
         return out
@@ -162,10 +167,18 @@ def build_eyes(plan: Plan, reader: Reader, fis: Fissure) -> Eyes:
     unit = np.vstack([[0, 0, 1.0], unit, [0, 0, -1.0]])
     ang = np.arccos(np.clip(unit[:, 2], -1, 1))
     # Corneal bulge: the front cap rises smoothly over the iris.
-    bulge = cornea * np.clip(1 - (np.sin(ang) / (iris_r / radius * 1.15)) ** 2, 0, None) ** 2 * (unit[:, 2] > 0)
+    bulge = (
+        cornea
+        * np.clip(1 - (np.sin(ang) / (iris_r / radius * 1.15)) ** 2, 0, None) ** 2
+        * (unit[:, 2] > 0)
+    )
     local = unit * (radius + bulge)[:, None]
     faces = _sphere_faces(len(a), n_lon)
-    col_s, col_i, col_p = _colour(reader, "sclera"), _colour(reader, "iris"), _colour(reader, "pupil")
+    col_s, col_i, col_p = (
+        _colour(reader, "sclera"),
+        _colour(reader, "iris"),
+        _colour(reader, "pupil"),
+    )
     col_l = _colour(reader, "limbus")
     rad = radius * np.sin(ang) * (ang < np.pi / 2) + 99 * (ang >= np.pi / 2)
     t_iris = np.clip((rad - pupil_r) / (iris_r - pupil_r), 0, 1)
@@ -174,7 +187,11 @@ def build_eyes(plan: Plan, reader: Reader, fis: Fissure) -> Eyes:
     colours = np.where((rad <= iris_r)[:, None], iris, col_s)
     colours = np.where((rad <= pupil_r + 0.01)[:, None], col_p, colours)
     # The sclera darkens a little toward the back (never seen, but keeps the rim soft).
-    colours = np.where((rad > iris_r)[:, None], col_s * (0.8 + 0.2 * smoothstep(-0.2, 0.6, unit[:, 2]))[:, None], colours)
+    colours = np.where(
+        (rad > iris_r)[:, None],
+        col_s * (0.8 + 0.2 * smoothstep(-0.2, 0.6, unit[:, 2]))[:, None],
+        colours,
+    )
 
     verts, fs, cols, centres = [], [], [], {}
     for side, sgn in SIDES:
@@ -193,7 +210,10 @@ def _sphere_faces(n_rings: int, n_lon: int) -> np.ndarray:
     out = [np.stack([np.zeros(n_lon, int), ring(0), np.roll(ring(0), -1)], -1)]
     for k in range(n_rings - 1):
         a, b = ring(k), ring(k + 1)
-        out += [np.stack([a, b, np.roll(b, -1)], -1), np.stack([a, np.roll(b, -1), np.roll(a, -1)], -1)]
+        out += [
+            np.stack([a, b, np.roll(b, -1)], -1),
+            np.stack([a, np.roll(b, -1), np.roll(a, -1)], -1),
+        ]
     back = 1 + n_rings * n_lon
     last = ring(n_rings - 1)
     out.append(np.stack([np.full(n_lon, back), np.roll(last, -1), last], -1))
@@ -229,7 +249,9 @@ def _lids(plan: Plan, reader: Reader, fis: Fissure, centres: dict[str, np.ndarra
     for k, (side, sgn) in enumerate(SIDES):
         c = centres[side]
         # gamma > 0 toward the lateral side of this eye.
-        p = np.stack([sgn * np.sin(G) * rs, np.cos(G) * np.sin(B) * rs, np.cos(G) * np.cos(B) * rs], -1)
+        p = np.stack(
+            [sgn * np.sin(G) * rs, np.cos(G) * np.sin(B) * rs, np.cos(G) * np.cos(B) * rs], -1
+        )
         f = faces if sgn > 0 else faces[:, ::-1]
         fs.append(f + k * n_g * n_b)
         verts.append(p.reshape(-1, 3) + c)

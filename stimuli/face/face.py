@@ -21,7 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.face.contact import CLOSURE_CHANNEL, LABIODENTAL_CHANNEL, ContactParams, FaceContact, ToothArch
+from stimuli.face.contact import (
+    CLOSURE_CHANNEL,
+    LABIODENTAL_CHANNEL,
+    ContactParams,
+    FaceContact,
+    ToothArch,
+)
 from stimuli.face.mesh import Part
 from stimuli.face.tongue import CHANNELS as TONGUE_CHANNELS
 from stimuli.muscles import Jaw, MuscleModel

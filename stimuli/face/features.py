@@ -89,26 +89,84 @@ def _relief(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray) -> np.ndar
     # Brow ridge over each eye and the glabella between them (conformation.brow_ridge).
     for s in (1.0, -1.0):
         out += plan.brow_ridge * _gauss2(
-            x, y, s * ex * r.f("brow_x_per_eye", 0.3, 1.5), plan.y_brow - r.f("brow_ridge_below_brow", -10, 15), r.f("brow_ridge_width", 4, 40), r.f("brow_ridge_height", 2, 20)
+            x,
+            y,
+            s * ex * r.f("brow_x_per_eye", 0.3, 1.5),
+            plan.y_brow - r.f("brow_ridge_below_brow", -10, 15),
+            r.f("brow_ridge_width", 4, 40),
+            r.f("brow_ridge_height", 2, 20),
         )
         # Orbit hollows: the eye sits in a socket (the eye module carves the lids into it).
-        out -= r.f("orbit_depth", 0, 25) * _gauss2(x, y, s * ex, r.f("orbit_y", -15, 15), r.f("orbit_width", 5, 30), r.f("orbit_height", 5, 30))
+        out -= r.f("orbit_depth", 0, 25) * _gauss2(
+            x,
+            y,
+            s * ex,
+            r.f("orbit_y", -15, 15),
+            r.f("orbit_width", 5, 30),
+            r.f("orbit_height", 5, 30),
+        )
         # Cheekbones (conformation.cheekbone).
-        out += plan.cheekbone * _gauss2(x, y, s * (ex + r.f("cheekbone_x_beyond_eye", -10, 40)), r.f("cheekbone_y", -60, 0), r.f("cheekbone_width", 5, 40), r.f("cheekbone_height", 5, 30))
+        out += plan.cheekbone * _gauss2(
+            x,
+            y,
+            s * (ex + r.f("cheekbone_x_beyond_eye", -10, 40)),
+            r.f("cheekbone_y", -60, 0),
+            r.f("cheekbone_width", 5, 40),
+            r.f("cheekbone_height", 5, 30),
+        )
         # Nasolabial fold: a groove from beside the ala toward the mouth corner.
-        a = (s * (plan.nose_half_width + r.f("nasolabial_start_x", -5, 10)), plan.y_subnasale + r.f("nasolabial_start_y", -5, 15))
-        b = (s * (plan.mouth_half_width + r.f("nasolabial_end_x", -5, 20)), plan.y_stomion - r.f("nasolabial_end_below_stomion", -10, 25))
+        a = (
+            s * (plan.nose_half_width + r.f("nasolabial_start_x", -5, 10)),
+            plan.y_subnasale + r.f("nasolabial_start_y", -5, 15),
+        )
+        b = (
+            s * (plan.mouth_half_width + r.f("nasolabial_end_x", -5, 20)),
+            plan.y_stomion - r.f("nasolabial_end_below_stomion", -10, 25),
+        )
         dist, _, t = _segment_distance(x, y, a, b)
-        out -= r.f("nasolabial_depth", 0, 5) * np.exp(-((dist / r.f("nasolabial_width", 0.5, 8)) ** 2)) * np.sin(np.pi * np.clip(t, 0, 1)) ** 0.5
-    out += plan.brow_ridge * r.f("glabella_per_brow", 0, 2) * _gauss2(x, y, 0.0, plan.y_glabella, r.f("glabella_width", 3, 30), r.f("glabella_height", 3, 30))
+        out -= (
+            r.f("nasolabial_depth", 0, 5)
+            * np.exp(-((dist / r.f("nasolabial_width", 0.5, 8)) ** 2))
+            * np.sin(np.pi * np.clip(t, 0, 1)) ** 0.5
+        )
+    out += (
+        plan.brow_ridge
+        * r.f("glabella_per_brow", 0, 2)
+        * _gauss2(
+            x, y, 0.0, plan.y_glabella, r.f("glabella_width", 3, 30), r.f("glabella_height", 3, 30)
+        )
+    )
     # Labiomental fold under the lower lip, then the mental prominence of the chin.
     lower_border = plan.y_stomion - plan.lower_vermilion
-    out -= r.f("labiomental_depth", 0, 8) * _gauss2(x, y, 0.0, lower_border - r.f("labiomental_below_lip", 0, 15), r.f("labiomental_width", 5, 40), r.f("labiomental_height", 1, 10))
-    out += plan.chin * r.f("mental_per_chin", 0, 2) * _gauss2(x, y, 0.0, plan.y_gnathion + r.f("mental_above_gnathion", 0, 30), r.f("mental_width", 5, 30), r.f("mental_height", 3, 20))
+    out -= r.f("labiomental_depth", 0, 8) * _gauss2(
+        x,
+        y,
+        0.0,
+        lower_border - r.f("labiomental_below_lip", 0, 15),
+        r.f("labiomental_width", 5, 40),
+        r.f("labiomental_height", 1, 10),
+    )
+    out += (
+        plan.chin
+        * r.f("mental_per_chin", 0, 2)
+        * _gauss2(
+            x,
+            y,
+            0.0,
+            plan.y_gnathion + r.f("mental_above_gnathion", 0, 30),
+            r.f("mental_width", 5, 30),
+            r.f("mental_height", 3, 20),
+        )
+    )
     # Philtrum: a shallow groove between two columns, from the lip up to the nose.
-    phil = smoothstep(plan.y_stomion + plan.upper_vermilion * 0.9, plan.y_stomion + plan.upper_vermilion + 2, y) * (1 - smoothstep(plan.y_subnasale - 4, plan.y_subnasale, y))
+    phil = smoothstep(
+        plan.y_stomion + plan.upper_vermilion * 0.9, plan.y_stomion + plan.upper_vermilion + 2, y
+    ) * (1 - smoothstep(plan.y_subnasale - 4, plan.y_subnasale, y))
     col_x = r.f("philtrum_column_x", 2, 10)
-    out += phil * (r.f("philtrum_column", 0, 3) * np.exp(-(((np.abs(x) - col_x) / 2.6) ** 2)) - r.f("philtrum_groove", 0, 3) * np.exp(-((x / 2.6) ** 2)))
+    out += phil * (
+        r.f("philtrum_column", 0, 3) * np.exp(-(((np.abs(x) - col_x) / 2.6) ** 2))
+        - r.f("philtrum_groove", 0, 3) * np.exp(-((x / 2.6) ** 2))
+    )
     return out
 
 
@@ -142,8 +200,12 @@ def _lips(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
     width_l = 1 - smoothstep(lp.f("lower_flat", 0.0, 0.95), lp.f("lower_reach", 1.0, 1.6), u)
     # Both lips start from the same depth at the slit (they meet there at rest).
     start = 0.5 * (amp_u * width_u * edge_u + amp_l * width_l * edge_l)
-    up = profile(t_u, up_peak, amp_u * width_u, start, fall_u) + roll * width_u * np.exp(-(((t_u - 1) / 0.2) ** 2))
-    lo = profile(t_l, lo_peak, amp_l * width_l, start, fall_l) + roll * 0.6 * width_l * np.exp(-(((t_l - 1) / 0.2) ** 2))
+    up = profile(t_u, up_peak, amp_u * width_u, start, fall_u) + roll * width_u * np.exp(
+        -(((t_u - 1) / 0.2) ** 2)
+    )
+    lo = profile(t_l, lo_peak, amp_l * width_l, start, fall_l) + roll * 0.6 * width_l * np.exp(
+        -(((t_l - 1) / 0.2) ** 2)
+    )
     d = np.where(dy >= 0, up, lo)
     # Corners (modiolus): the skin just beyond each commissure dips a little.
     corner = np.exp(-(((np.abs(x) - hw - 1.5) / 4.0) ** 2 + (dy / 4.5) ** 2))
@@ -164,13 +226,25 @@ def _nose(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
     z_up = plan.z_nasion + (plan.z_pronasale - plan.z_nasion) * f_up
     # Columella and tip underside: from the subnasale up to the tip.
     v = np.clip((y - y_s) / (y_t - y_s), 0, 1)
-    z_lo = plan.z_subnasale + (plan.z_pronasale - plan.z_subnasale) * (1 - (1 - v) ** n.f("columella_exponent", 1.2, 5))
+    z_lo = plan.z_subnasale + (plan.z_pronasale - plan.z_subnasale) * (
+        1 - (1 - v) ** n.f("columella_exponent", 1.2, 5)
+    )
     z_prof = np.where(y >= y_t, z_up, z_lo)
     amp = np.clip(z_prof - midline.depth(y), 0, None) / midline.normal_z(y)
-    amp *= smoothstep(y_s - 1.0, y_s + n.f("subnasale_round", 0.2, 6), y) * (1 - smoothstep(y_n - root, y_n + 2, y))
+    amp *= smoothstep(y_s - 1.0, y_s + n.f("subnasale_round", 0.2, 6), y) * (
+        1 - smoothstep(y_n - root, y_n + 2, y)
+    )
     # Width along the nose: root, dorsum, tip lobule.
-    w_root, w_dorsum, w_tip = n.f("root_half_width", 3, 20), n.f("dorsum_half_width", 3, 20), n.f("tip_half_width", 4, 25)
-    w = w_root + (w_dorsum - w_root) * smoothstep(0.0, 0.35, t) + (w_tip - w_dorsum) * smoothstep(0.55, 1.0, t)
+    w_root, w_dorsum, w_tip = (
+        n.f("root_half_width", 3, 20),
+        n.f("dorsum_half_width", 3, 20),
+        n.f("tip_half_width", 4, 25),
+    )
+    w = (
+        w_root
+        + (w_dorsum - w_root) * smoothstep(0.0, 0.35, t)
+        + (w_tip - w_dorsum) * smoothstep(0.55, 1.0, t)
+    )
     s = np.clip(np.abs(x) / w, 0, 1)
     body = amp * (1 - s * s) ** 2
     # Alae: a lobe each side of the tip, set off from the cheek by the alar groove.
@@ -184,6 +258,10 @@ def _nose(plan: Plan, reader: Reader, x: np.ndarray, y: np.ndarray, midline: Mid
         lobe = ala_h * np.clip(1 - rho * rho, 0, None) ** 2
         # The alar crease runs around the lobe's upper and outer side (not under it).
         upper_side = smoothstep(-0.6, 0.3, (y - ay) / ry + 0.5 * np.abs(x - sgn * ax) / rx)
-        crease = groove * np.exp(-(((rho - 1.0) / n.f("alar_groove_width", 0.05, 1.0)) ** 2)) * upper_side
+        crease = (
+            groove
+            * np.exp(-(((rho - 1.0) / n.f("alar_groove_width", 0.05, 1.0)) ** 2))
+            * upper_side
+        )
         out = _smax(out, lobe, 2.0) - crease
     return out

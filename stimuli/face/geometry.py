@@ -109,7 +109,9 @@ def intersecting_pairs(
     return np.stack([i[hit], j[hit]], -1)
 
 
-def combine(parts: dict[str, tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def combine(
+    parts: dict[str, tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One mesh from several: (vertices, faces, part index of each face)."""
     verts, faces, owner = [], [], []
     offset = 0
@@ -160,7 +162,9 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     return sorted(loops, key=len, reverse=True)
 
 
-def point_triangle_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def point_triangle_distance(
+    points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
+) -> np.ndarray:
     """(M,) distance from each point to the nearest triangle of the mesh (brute force over the
     triangles whose bounding box lies within reach; exact, Ericson's closest-point regions)."""
     p = np.asarray(points, dtype=np.float64)

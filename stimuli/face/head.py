@@ -94,7 +94,10 @@ class Front:
         back plane."""
         dy = (p[:, 1] - self.outline_y) / self.outline_half_height
         taper = smoothstep(0.0, -1.0, dy)
-        rx = self.outline_half_width + (self.outline_chin_half_width - self.outline_half_width) * taper
+        rx = (
+            self.outline_half_width
+            + (self.outline_chin_half_width - self.outline_half_width) * taper
+        )
         q = np.sqrt((p[:, 0] / rx) ** 2 + dy * dy)
         side = (q - 1.0) * np.minimum(rx, self.outline_half_height)
         return smax(side, self.back_z - p[:, 2], self.blend)
@@ -104,7 +107,9 @@ class Front:
         fade = np.exp(-0.5 * (p[:, 0] / self.detail_width) ** 2)
         zmid = zs + (np.interp(p[:, 1], self.y, self.z) - zs) * fade
         rad = np.interp(p[:, 1], self.y, self.radius)
-        height = (p[:, 2] - (zmid - p[:, 0] ** 2 / (2.0 * rad))) / np.sqrt(1.0 + (p[:, 0] / rad) ** 2)
+        height = (p[:, 2] - (zmid - p[:, 0] ** 2 / (2.0 * rad))) / np.sqrt(
+            1.0 + (p[:, 0] / rad) ** 2
+        )
         return smax(height, self.outline(p), self.blend)
 
 
@@ -148,8 +153,20 @@ def head_shape(plan: Plan, h: Section) -> HeadShape:
     y_go = plan.y_gnathion + ja.f("gonion_above_gnathion", 5, 70)
     z_go = plan.z_pogonion - plan.jaw_length
     x_go = plan.mandible_half_width - r_m
-    chin_pt = np.array([ja.f("chin_half_width", 0, 30), plan.y_gnathion + r_m, plan.z_pogonion - r_m - ja.f("chin_back", 0, 30)])
-    ramus_top = np.array([x_go - ja.f("ramus_inset", -10, 30), ja.f("ramus_top_y", -60, 20), z_go + ja.f("ramus_forward", -20, 40)])
+    chin_pt = np.array(
+        [
+            ja.f("chin_half_width", 0, 30),
+            plan.y_gnathion + r_m,
+            plan.z_pogonion - r_m - ja.f("chin_back", 0, 30),
+        ]
+    )
+    ramus_top = np.array(
+        [
+            x_go - ja.f("ramus_inset", -10, 30),
+            ja.f("ramus_top_y", -60, 20),
+            z_go + ja.f("ramus_forward", -20, 40),
+        ]
+    )
     terms = [cranium, front]
     for s in (1.0, -1.0):
         sx = np.array([s, 1.0, 1.0])
@@ -157,7 +174,15 @@ def head_shape(plan: Plan, h: Section) -> HeadShape:
         terms.append(("capsule", (np.array([x_go * s, y_go, z_go]), ramus_top * sx, r_m)))
     ch = h.sub("chin")
     r_c = ch.f("radius", 5, 30)
-    terms.append(("ellipsoid", ((0.0, plan.y_gnathion + r_c, plan.z_pogonion - r_c + plan.chin), (r_c * ch.f("width_per_radius", 0.5, 3.0), r_c, r_c))))
+    terms.append(
+        (
+            "ellipsoid",
+            (
+                (0.0, plan.y_gnathion + r_c, plan.z_pogonion - r_c + plan.chin),
+                (r_c * ch.f("width_per_radius", 0.5, 3.0), r_c, r_c),
+            ),
+        )
+    )
     ne = h.sub("neck")
     z_neck = ne.f("z", -80, 40)
     terms.append(
@@ -210,9 +235,15 @@ def _front(plan: Plan, fr: Section) -> Front:
     """The front height field: midline depths at the plan's landmarks (monotone cubic)."""
     lip_base = fr.f("lip_base_behind", 0, 10)
     knots = [
-        (plan.y_gnathion - fr.f("below_gnathion", 0, 30), plan.z_pogonion - fr.f("under_chin_back", 0, 40)),
+        (
+            plan.y_gnathion - fr.f("below_gnathion", 0, 30),
+            plan.z_pogonion - fr.f("under_chin_back", 0, 40),
+        ),
         (plan.y_gnathion + fr.f("pogonion_above_gnathion", 2, 30), plan.z_pogonion + plan.chin),
-        (plan.y_stomion - plan.lower_vermilion - fr.f("sublabiale_below_lip", 0, 15), plan.z_sublabiale),
+        (
+            plan.y_stomion - plan.lower_vermilion - fr.f("sublabiale_below_lip", 0, 15),
+            plan.z_sublabiale,
+        ),
         # The lips' profile (their detail fades across x, so it stays at the mouth); the lip
         # feature adds the vermilion's own roll on top.
         (plan.y_stomion - 0.5 * plan.lower_vermilion, plan.z_labrale_inf - lip_base),
@@ -221,17 +252,29 @@ def _front(plan: Plan, fr: Section) -> Front:
         (plan.y_subnasale, plan.z_subnasale - fr.f("under_nose_behind", 0, 15)),
         (plan.y_nasion, plan.z_nasion),
         (plan.y_glabella, plan.z_glabella),
-        (plan.y_glabella + fr.f("forehead_rise", 10, 80), plan.z_glabella - fr.f("forehead_slope", -10, 40)),
+        (
+            plan.y_glabella + fr.f("forehead_rise", 10, 80),
+            plan.z_glabella - fr.f("forehead_slope", -10, 40),
+        ),
     ]
     ky, kz = np.array(knots).T
     if np.any(np.diff(ky) <= 0):
-        raise fr.table.error(fr.key("sublabiale_below_lip"), "the midline landmarks are out of order (check the conformation heights)")
+        raise fr.table.error(
+            fr.key("sublabiale_below_lip"),
+            "the midline landmarks are out of order (check the conformation heights)",
+        )
     y = np.arange(ky[0] - 60.0, ky[-1] + 60.0, 0.5)
     z = pchip(ky, kz, y)
     # Beyond the end knots, continue along the end slopes.
     z = np.where(y < ky[0], kz[0] + (y - ky[0]) * fr.f("under_chin_slope", 0, 3), z)
     ry = [plan.y_gnathion, plan.y_stomion, plan.y_subnasale, 0.0, plan.y_glabella + 30]
-    rr = [fr.f("radius_chin", 10, 200), fr.f("radius_mouth", 10, 200), fr.f("radius_nose", 10, 200), fr.f("radius_eyes", 10, 300), fr.f("radius_forehead", 10, 300)]
+    rr = [
+        fr.f("radius_chin", 10, 200),
+        fr.f("radius_mouth", 10, 200),
+        fr.f("radius_nose", 10, 200),
+        fr.f("radius_eyes", 10, 300),
+        fr.f("radius_forehead", 10, 300),
+    ]
     env = fr.sub("envelope")
     radius = pchip(ry, rr, y)
     sigma = fr.f("profile_smoothing", 1, 40) / 0.5  # in table steps (0.5 mm)
@@ -292,12 +335,17 @@ def sample_grid(shape: HeadShape, plan: Plan, reader: Reader) -> Grid:
     if cols % 2:
         raise reader.table.error("mesh.columns", "must be even (the grid is mirror-symmetric)")
     centre = np.array([0.0, plan.y_stomion, m.f("ray_centre_z", -80, 60)])
-    lo, hi = np.radians(m.f("lowest_latitude", -89, -40)), np.radians(m.f("highest_latitude", 60, 89.5))
+    lo, hi = (
+        np.radians(m.f("lowest_latitude", -89, -40)),
+        np.radians(m.f("highest_latitude", 60, 89.5)),
+    )
     focus = _focus(m, "row_focus")
     # Split the rows at latitude 0 in proportion to the density, so one row lies exactly there.
     whole = _spacing(rows, lo, hi, focus)
     j_m = int(np.argmin(np.abs(whole)))
-    phi = np.concatenate([_spacing(j_m + 1, lo, 0.0, focus), _spacing(rows - j_m, 0.0, hi, focus)[1:]])
+    phi = np.concatenate(
+        [_spacing(j_m + 1, lo, 0.0, focus), _spacing(rows - j_m, 0.0, hi, focus)[1:]]
+    )
     # Longitudes: symmetric (column cols/2 is the midline, column 0 the back of the head).
     half = _spacing(cols // 2 + 1, 0.0, np.pi, _focus(m, "column_focus"))
     theta = np.concatenate([-half[::-1][:-1], half[:-1]])  # -pi .. pi (exclusive), 0 included

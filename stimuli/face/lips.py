@@ -34,7 +34,9 @@ class Slit:
     corner_l: int
 
 
-def cut_slit(points: np.ndarray, faces: np.ndarray, rows: int, cols: int, row: int, half_width: float):
+def cut_slit(
+    points: np.ndarray, faces: np.ndarray, rows: int, cols: int, row: int, half_width: float
+):
     """Duplicate the mouth row's vertices between the corners; returns (points, faces, Slit)."""
     ring = row * cols + np.arange(cols)
     inside = (np.abs(points[ring, 0]) < half_width) & (points[ring, 2] > 0)
@@ -51,7 +53,11 @@ def cut_slit(points: np.ndarray, faces: np.ndarray, rows: int, cols: int, row: i
         sub[sub == v] = w
     faces[below] = sub
     lower = np.array([dup[int(v)] for v in upper])
-    return points, faces, Slit(upper, lower, int(ring[cols_in.min() - 1]), int(ring[cols_in.max() + 1]))
+    return (
+        points,
+        faces,
+        Slit(upper, lower, int(ring[cols_in.min() - 1]), int(ring[cols_in.max() + 1])),
+    )
 
 
 def arch_front(x: np.ndarray, arch: dict) -> np.ndarray:
@@ -70,16 +76,33 @@ class Lining:
     lower_side: np.ndarray
 
 
-def add_lining(points: np.ndarray, faces: np.ndarray, slit: Slit, y_stomion: float, arches: dict, sec: Section):
-    """Append the lining rings to the skin; returns (points, faces, Lining)."""
+def slit_loop(slit: Slit) -> tuple[np.ndarray, np.ndarray]:
+    """The loop around the opening (right corner, upper contour, left corner, lower contour
+    back) and each vertex's side: +1 upper lip, -1 lower lip, 0 a corner."""
     loop = np.concatenate([[slit.corner_r], slit.upper, [slit.corner_l], slit.lower[::-1]])
     n_up = slit.upper.size
-    side = np.zeros(loop.size)  # +1 upper, -1 lower, 0 corners
+    side = np.zeros(loop.size)
     side[1 : 1 + n_up] = 1.0
     side[2 + n_up :] = -1.0
+    return loop, side
+
+
+def add_lining(
+    points: np.ndarray,
+    faces: np.ndarray,
+    loop: np.ndarray,
+    side: np.ndarray,
+    y_stomion: float,
+    arches: dict,
+    sec: Section,
+):
+    """Append the lining rings to the skin from the opening's ``loop`` (with ``side``, see
+    :func:`slit_loop`); returns (points, faces, Lining)."""
+    n_up = int((side > 0).sum())
     p0 = points[loop]
     x = p0[:, 0]
-    hw = max(abs(points[slit.corner_l, 0]), abs(points[slit.corner_r, 0]))
+    corners = loop[side == 0]
+    hw = float(np.abs(points[corners, 0]).max())
     u = np.clip(np.abs(x) / hw, 0, 1)
     height = 1 - u ** sec.f("lining_corner_exponent", 1, 8)
     up_h, lo_h = sec.f("lining_height_up", 4, 25), sec.f("lining_height_down", 4, 25)
@@ -94,7 +117,9 @@ def add_lining(points: np.ndarray, faces: np.ndarray, slit: Slit, y_stomion: flo
     # Near the corners the lining only goes a little way back.
     z_back = np.minimum(z_back * height + (p0[:, 2] - corner_depth) * (1 - height), p0[:, 2] - 1.0)
     y_back = y_stomion + side * height * np.where(side > 0, up_h, lo_h)
-    p1 = p0 + np.stack([np.zeros_like(x), np.where(side < 0, -drop, 0.0) * height, -roll * np.ones_like(x)], -1)
+    p1 = p0 + np.stack(
+        [np.zeros_like(x), np.where(side < 0, -drop, 0.0) * height, -roll * np.ones_like(x)], -1
+    )
     p2 = np.stack([x * narrow, y_back, z_back], -1)
     k_rings = sec.i("lining_rings", 2, 20)
     ts = (np.arange(1, k_rings + 1) / k_rings)[:, None, None]
@@ -112,7 +137,9 @@ def add_lining(points: np.ndarray, faces: np.ndarray, slit: Slit, y_stomion: flo
     # Orient the lining to face into the mouth: the upper lip's inner face looks down.
     pts = points
     up_faces = lf[np.isin(lf[:, 0], loop[side > 0])][: max(1, n_up)]
-    nrm = np.cross(pts[up_faces[:, 1]] - pts[up_faces[:, 0]], pts[up_faces[:, 2]] - pts[up_faces[:, 0]])
+    nrm = np.cross(
+        pts[up_faces[:, 1]] - pts[up_faces[:, 0]], pts[up_faces[:, 2]] - pts[up_faces[:, 0]]
+    )
     if nrm[:, 1].sum() > 0:
         lf = lf[:, ::-1]
     return points, np.vstack([faces, lf]), Lining(loop, rings, side > 0, side < 0)
@@ -148,7 +175,9 @@ def build_cavity(
     n_l = last.size
     k_b = sec.i("cavity_rings", 3, 30)
     up, lo = arches["teeth_upper"], arches["teeth_lower"]
-    z_end = min(back_z, up["z_front"] - up["depth"], lo["z_front"] - lo["depth"]) - sec.f("pharynx_behind", 0, 40)
+    z_end = min(back_z, up["z_front"] - up["depth"], lo["z_front"] - lo["depth"]) - sec.f(
+        "pharynx_behind", 0, 40
+    )
     # The crowns' buccal faces lie on the arch parabolas: the walls go just outside them.
     half_w = max(up["half_width"], lo["half_width"]) + sec.f("cheek_clearance", 1, 15)
     y_c = y_stomion + sec.f("cavity_centre_y", -20, 10)
@@ -196,7 +225,10 @@ def build_cavity(
     faces = []
     for b in range(k_b):
         a, c = b * n_l + np.arange(n_l), (b + 1) * n_l + np.arange(n_l)
-        faces += [np.stack([a, np.roll(a, -1), np.roll(c, -1)], -1), np.stack([a, np.roll(c, -1), c], -1)]
+        faces += [
+            np.stack([a, np.roll(a, -1), np.roll(c, -1)], -1),
+            np.stack([a, np.roll(c, -1), c], -1),
+        ]
     lastring = k_b * n_l + np.arange(n_l)
     faces.append(np.stack([lastring, np.roll(lastring, -1), np.full(n_l, len(v) - 1)], -1))
     faces = np.vstack(faces)

@@ -34,7 +34,12 @@ def lipness(plan: Plan, reader: Reader, base: np.ndarray, soft: float) -> np.nda
 
 
 def paint_skin(
-    plan: Plan, reader: Reader, skin: np.ndarray, base: np.ndarray, normals: np.ndarray, fis: Fissure
+    plan: Plan,
+    reader: Reader,
+    skin: np.ndarray,
+    base: np.ndarray,
+    normals: np.ndarray,
+    fis: Fissure,
 ) -> np.ndarray:
     """(N, 3) albedo for the skin vertices (``base``: positions before the eye carving)."""
     c, p = reader["colours"], reader["paint"]
@@ -43,20 +48,39 @@ def paint_skin(
     front = z > 0
     # Warmth: cheeks, nose tip, chin; a shadow of beard where the face has one.
     for sgn in (1.0, -1.0):
-        d = np.hypot((x - sgn * (plan.eye_x + p.f("cheek_x_beyond_eye", -10, 30))) / p.f("cheek_width", 5, 40), (y - p.f("cheek_y", -60, 0)) / p.f("cheek_height", 5, 40))
-        out = _mix(out, c.vec("cheeks", 3, 0, 1), p.f("cheek_amount", 0, 1) * np.exp(-d * d) * front)
+        d = np.hypot(
+            (x - sgn * (plan.eye_x + p.f("cheek_x_beyond_eye", -10, 30)))
+            / p.f("cheek_width", 5, 40),
+            (y - p.f("cheek_y", -60, 0)) / p.f("cheek_height", 5, 40),
+        )
+        out = _mix(
+            out, c.vec("cheeks", 3, 0, 1), p.f("cheek_amount", 0, 1) * np.exp(-d * d) * front
+        )
     tip = np.hypot(x / 9.0, (y - plan.y_pronasale) / 8.0)
-    out = _mix(out, c.vec("cheeks", 3, 0, 1), p.f("nose_tip_amount", 0, 1) * np.exp(-tip * tip) * front)
+    out = _mix(
+        out, c.vec("cheeks", 3, 0, 1), p.f("nose_tip_amount", 0, 1) * np.exp(-tip * tip) * front
+    )
     beard, beard_c = p.f("beard", 0, 1), c.vec("beard", 3, 0, 1)
     if beard > 0:
-        jaw = smoothstep(plan.y_subnasale + 2, plan.y_subnasale - 4, y) * smoothstep(plan.y_gnathion - 25, plan.y_gnathion - 5, y)
-        jaw *= smoothstep(plan.z_pogonion - plan.jaw_length - 10, plan.z_pogonion - plan.jaw_length + 20, z)
+        jaw = smoothstep(plan.y_subnasale + 2, plan.y_subnasale - 4, y) * smoothstep(
+            plan.y_gnathion - 25, plan.y_gnathion - 5, y
+        )
+        jaw *= smoothstep(
+            plan.z_pogonion - plan.jaw_length - 10, plan.z_pogonion - plan.jaw_length + 20, z
+        )
         out = _mix(out, beard_c, beard * jaw)
     # Nostrils: the underside of the nose beside the columella.
     down = -normals[:, 1]
     for sgn in (1.0, -1.0):
-        d = np.hypot((x - sgn * plan.nose_half_width * p.f("nostril_x", 0.1, 0.9)) / p.f("nostril_width", 1, 10), (y - plan.y_subnasale - p.f("nostril_above_subnasale", 0, 8)) / p.f("nostril_height", 0.5, 8))
-        out = _mix(out, c.vec("nostrils", 3, 0, 1), np.exp(-(d**4)) * smoothstep(0.2, 0.6, down) * front)
+        d = np.hypot(
+            (x - sgn * plan.nose_half_width * p.f("nostril_x", 0.1, 0.9))
+            / p.f("nostril_width", 1, 10),
+            (y - plan.y_subnasale - p.f("nostril_above_subnasale", 0, 8))
+            / p.f("nostril_height", 0.5, 8),
+        )
+        out = _mix(
+            out, c.vec("nostrils", 3, 0, 1), np.exp(-(d**4)) * smoothstep(0.2, 0.6, down) * front
+        )
     # Around the eyes: a darker lid crease above, the lower lash line, the pink caruncle.
     for _, sgn in SIDES:
         u = (x - sgn * plan.eye_x) * sgn
@@ -67,17 +91,27 @@ def paint_skin(
         # The orbit's shadow: real eyes sit in a darker socket (the key light rarely reaches it).
         socket = np.exp(-((np.clip(s, 0, None) / p.f("socket_width", 1, 20)) ** 2)) * (s > -1.0)
         out = out * (1 - p.f("socket_shadow", 0, 0.9) * socket * front)[:, None]
-        crease = np.exp(-(((s - p.f("crease_above_border", 0, 8)) / p.f("crease_width", 0.3, 6)) ** 2)) * above
+        crease = (
+            np.exp(-(((s - p.f("crease_above_border", 0, 8)) / p.f("crease_width", 0.3, 6)) ** 2))
+            * above
+        )
         out = _mix(out, c.vec("lid_crease", 3, 0, 1), p.f("crease_amount", 0, 1) * crease * front)
         lash = np.exp(-((s / p.f("lower_lash_width", 0.1, 3)) ** 2)) * ~above * (s > -0.5)
         out = _mix(out, c.vec("lashes", 3, 0, 1), p.f("lower_lash_amount", 0, 1) * lash * front)
         car = (s < 0.3) * smoothstep(fis.u_medial + 5.0, fis.u_medial + 1.0, u)
         out = _mix(out, c.vec("caruncle", 3, 0, 1), car * front)
         # Brows: a band along an arch over the eye, thick medially, thin at the tail.
-        b0, b1 = fis.u_medial - p.f("brow_start_medial", -5, 15), fis.u_lateral + p.f("brow_end_lateral", -5, 20)
+        b0, b1 = (
+            fis.u_medial - p.f("brow_start_medial", -5, 15),
+            fis.u_lateral + p.f("brow_end_lateral", -5, 20),
+        )
         t = (u - b0) / (b1 - b0)
         inside = smoothstep(-0.05, 0.04, t) * (1 - smoothstep(0.96, 1.04, t))
-        centre = plan.y_brow + p.f("brow_arch", 0, 10) * np.sin(np.pi * np.clip(t, 0, 1) ** 0.75) - p.f("brow_tail_drop", 0, 10) * np.clip(t, 0, 1) ** 3
+        centre = (
+            plan.y_brow
+            + p.f("brow_arch", 0, 10) * np.sin(np.pi * np.clip(t, 0, 1) ** 0.75)
+            - p.f("brow_tail_drop", 0, 10) * np.clip(t, 0, 1) ** 3
+        )
         half = p.f("brow_thickness", 1, 12) * (1 - 0.6 * np.clip(t, 0, 1)) / 2
         band = 1 - smoothstep(half * 0.55, half * 1.25, np.abs(y - centre))
         out = _mix(out, c.vec("brows", 3, 0, 1), p.f("brow_density", 0, 1) * band * inside * front)

@@ -47,8 +47,15 @@ def derive_landmarks(landmarks: dict, rules: Section, scale: float) -> dict:
         rule._used.add(rule.key("estimate"))
         bilateral = f"{src}_l" in out and f"{src}_r" in out
         if not bilateral and src not in out:
-            raise rules.table.error(rule.key("from"), f"unknown landmark '{src}'; known: {', '.join(sorted(k for k in out if not k.endswith('_index')))}")
-        targets = [(f"{name}{suf}", f"{src}{suf}", sgn) for suf, sgn in SIDES] if bilateral else [(name, src, 1.0)]
+            raise rules.table.error(
+                rule.key("from"),
+                f"unknown landmark '{src}'; known: {', '.join(sorted(k for k in out if not k.endswith('_index')))}",
+            )
+        targets = (
+            [(f"{name}{suf}", f"{src}{suf}", sgn) for suf, sgn in SIDES]
+            if bilateral
+            else [(name, src, 1.0)]
+        )
         for dst, s, sgn in targets:
             if estimate and dst in out:
                 continue
@@ -75,7 +82,9 @@ def jaw_weights(points: np.ndarray, lower: np.ndarray, landmarks: dict, j: Secti
     z_c = 0.5 * (landmarks["condyle_l"][2] + landmarks["condyle_r"][2])
     w *= smoothstep(z_c + j.f("back_fade_start", -60, 60), z_c + j.f("back_fade_end", -40, 100), z)
     y_chin = landmarks["chin"][1]
-    w *= smoothstep(y_chin - j.f("neck_fade_end", 0, 100), y_chin - j.f("neck_fade_start", -20, 80), y)
+    w *= smoothstep(
+        y_chin - j.f("neck_fade_end", 0, 100), y_chin - j.f("neck_fade_start", -20, 80), y
+    )
     return w
 
 
@@ -84,7 +93,9 @@ def _point(table_sec: Section, key: str, value, landmarks: dict, suffix: str) ->
         name = value + suffix if value + suffix in landmarks else value
         if name not in landmarks:
             valid = sorted(k for k in landmarks if not k.endswith("_index"))
-            raise table_sec.table.error(table_sec.key(key), f"unknown landmark '{value}{suffix}'; valid: {', '.join(valid)}")
+            raise table_sec.table.error(
+                table_sec.key(key), f"unknown landmark '{value}{suffix}'; valid: {', '.join(valid)}"
+            )
         return np.asarray(landmarks[name], dtype=np.float64)
     if isinstance(value, list) and len(value) == 3:
         return table_sec.vec(key, 3)
@@ -98,7 +109,7 @@ def build_muscles(sec: Section, landmarks: dict, scale: float) -> tuple[dict, di
         kind = spec.s("type", MUSCLE_TYPES)
         sides = SIDES if spec.data.get("bilateral", False) else (("", 1.0),)
         spec._used.add(spec.key("bilateral"))
-        for suffix, sgn in sides:
+        for suffix, _ in sides:
             name = base + suffix
             if kind == "linear":
                 v1 = _point(spec, "attachment", spec.data.get("attachment"), landmarks, suffix)
@@ -106,7 +117,9 @@ def build_muscles(sec: Section, landmarks: dict, scale: float) -> tuple[dict, di
                 spec._used.update({spec.key("attachment"), spec.key("insertion")})
                 length = float(np.linalg.norm(v2 - v1))
                 if length < 1.0:
-                    raise spec.table.error(spec.key("insertion"), f"{name}: insertion within 1 mm of the attachment")
+                    raise spec.table.error(
+                        spec.key("insertion"), f"{name}: insertion within 1 mm of the attachment"
+                    )
                 params = {
                     "zone": spec.f("zone", 1.0, 89.0),
                     "fall_start": length * spec.f("fall_start", 0.05, 5),
@@ -115,9 +128,16 @@ def build_muscles(sec: Section, landmarks: dict, scale: float) -> tuple[dict, di
                     "elasticity": spec.f("elasticity", 1.0, 50.0),
                 }
                 if params["fall_finish"] <= params["fall_start"]:
-                    raise spec.table.error(spec.key("fall_finish"), "must be larger than fall_start")
+                    raise spec.table.error(
+                        spec.key("fall_finish"), "must be larger than fall_start"
+                    )
                 muscles[name] = LinearMuscle(v1, v2, **params)
-                record[name] = {"type": kind, "attachment": v1.round(4).tolist(), "insertion": v2.round(4).tolist(), **{k: round(v, 6) for k, v in params.items()}}
+                record[name] = {
+                    "type": kind,
+                    "attachment": v1.round(4).tolist(),
+                    "insertion": v2.round(4).tolist(),
+                    **{k: round(v, 6) for k, v in params.items()},
+                }
             else:
                 centre = _point(spec, "center", spec.data.get("center"), landmarks, suffix)
                 spec._used.add(spec.key("center"))
@@ -129,14 +149,24 @@ def build_muscles(sec: Section, landmarks: dict, scale: float) -> tuple[dict, di
                 }
                 depth = spec.f("depth", 1, 200) * scale
                 muscles[name] = SphincterMuscle(centre, tuple(axes), depth=depth, **params)
-                record[name] = {"type": kind, "center": centre.round(4).tolist(), "semi_axes": axes.round(4).tolist(), "depth": round(depth, 4), **{k: round(v, 6) for k, v in params.items()}}
+                record[name] = {
+                    "type": kind,
+                    "center": centre.round(4).tolist(),
+                    "semi_axes": axes.round(4).tolist(),
+                    "depth": round(depth, 4),
+                    **{k: round(v, 6) for k, v in params.items()},
+                }
     return muscles, record
 
 
-def build_rig(sec: Section, skin: np.ndarray, landmarks: dict, weights: dict, pivot, axis, scale: float):
+def build_rig(
+    sec: Section, skin: np.ndarray, landmarks: dict, weights: dict, pivot, axis, scale: float
+):
     """The skin's MuscleModel, a Jaw per other moving part, and a JSON-ready record."""
     muscles, record = build_muscles(sec, landmarks, scale)
     skin_model = MuscleModel(skin, muscles, jaw=Jaw(pivot, axis, weights["skin"]))
-    jaws = {name: Jaw(pivot, axis, w) for name, w in weights.items() if name != "skin" and np.any(w > 0)}
+    jaws = {
+        name: Jaw(pivot, axis, w) for name, w in weights.items() if name != "skin" and np.any(w > 0)
+    }
     record["jaw"] = {"pivot": np.round(pivot, 4).tolist(), "axis": np.round(axis, 6).tolist()}
     return skin_model, jaws, record

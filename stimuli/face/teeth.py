@@ -43,10 +43,16 @@ def _unit_superellipsoid(n_lat: int, n_lon: int, exponent: float):
     for j in range(n_lat - 1):
         a = j * n_lon + np.arange(n_lon)
         b = (j + 1) * n_lon + np.arange(n_lon)
-        faces += [np.stack([a, np.roll(a, -1), np.roll(b, -1)], -1), np.stack([a, np.roll(b, -1), b], -1)]
+        faces += [
+            np.stack([a, np.roll(a, -1), np.roll(b, -1)], -1),
+            np.stack([a, np.roll(b, -1), b], -1),
+        ]
     bottom, top = n_lat * n_lon, n_lat * n_lon + 1
     r0, rn = np.arange(n_lon), (n_lat - 1) * n_lon + np.arange(n_lon)
-    faces += [np.stack([np.full(n_lon, bottom), np.roll(r0, -1), r0], -1), np.stack([np.full(n_lon, top), rn, np.roll(rn, -1)], -1)]
+    faces += [
+        np.stack([np.full(n_lon, bottom), np.roll(r0, -1), r0], -1),
+        np.stack([np.full(n_lon, top), rn, np.roll(rn, -1)], -1),
+    ]
     faces = np.vstack(faces)
     # Make the winding outward (checked numerically: the normals point away from the centre).
     fc = verts[faces].mean(axis=1)
@@ -59,11 +65,23 @@ def _unit_superellipsoid(n_lat: int, n_lon: int, exponent: float):
 def _tooth_list(sec: Section) -> list[tuple[float, float, float, float]]:
     value = sec.data.get("crowns")
     sec._used.add(sec.key("crowns"))
-    if not isinstance(value, list) or not value or not all(isinstance(t, list) and len(t) == 4 for t in value):
-        raise sec.table.error(sec.key("crowns"), "must list [width, height, thickness, edge_offset] (mm) per tooth, from the midline back")
+    if (
+        not isinstance(value, list)
+        or not value
+        or not all(isinstance(t, list) and len(t) == 4 for t in value)
+    ):
+        raise sec.table.error(
+            sec.key("crowns"),
+            "must list [width, height, thickness, edge_offset] (mm) per tooth, from the midline back",
+        )
     for k, t in enumerate(value):
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in t) or min(t[:3]) <= 0:
-            raise sec.table.error(f"{sec.key('crowns')}[{k}]", "width, height and thickness must be > 0")
+        if (
+            not all(isinstance(v, int | float) and not isinstance(v, bool) for v in t)
+            or min(t[:3]) <= 0
+        ):
+            raise sec.table.error(
+                f"{sec.key('crowns')}[{k}]", "width, height and thickness must be > 0"
+            )
     return [tuple(float(v) for v in t) for t in value]
 
 

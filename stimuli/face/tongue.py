@@ -39,7 +39,13 @@ def _catmull_rom_basis(n_ctrl: int, s: np.ndarray) -> np.ndarray:
     t = seg - k
     t2, t3 = t * t, t * t * t
     w = np.stack(
-        [-0.5 * t3 + t2 - 0.5 * t, 1.5 * t3 - 2.5 * t2 + 1, -1.5 * t3 + 2 * t2 + 0.5 * t, 0.5 * t3 - 0.5 * t2], -1
+        [
+            -0.5 * t3 + t2 - 0.5 * t,
+            1.5 * t3 - 2.5 * t2 + 1,
+            -1.5 * t3 + 2 * t2 + 0.5 * t,
+            0.5 * t3 - 0.5 * t2,
+        ],
+        -1,
     )
     basis = np.zeros((len(s), n_ctrl))
     for j, off in enumerate((-1, 0, 1, 2)):
@@ -96,7 +102,9 @@ class Tongue:
         """The half widths, narrowed to stay inside the lower arch at each sample's depth
         where the section reaches down between the crowns (not where it passes above them)."""
         inner = np.interp(spine[:, 2], self.inner_z, self.inner_x)
-        between = spine[:, 1] - 0.6 * half_height < np.interp(spine[:, 2], self.inner_z, self.inner_top)
+        between = spine[:, 1] - 0.6 * half_height < np.interp(
+            spine[:, 2], self.inner_z, self.inner_top
+        )
         return np.where(between, np.minimum(self.half_width, inner), np.inf)
 
     def surface(self, spine: np.ndarray, half_height: np.ndarray, half_width=None) -> np.ndarray:
@@ -107,7 +115,11 @@ class Tongue:
         x = np.array([1.0, 0.0, 0.0])
         ring = (
             spine[:, None, :]
-            + ((self.half_width if half_width is None else half_width)[:, None] * self.cos_phi[None, :])[..., None] * x
+            + (
+                (self.half_width if half_width is None else half_width)[:, None]
+                * self.cos_phi[None, :]
+            )[..., None]
+            * x
             + (half_height[:, None] * self.sin_phi[None, :])[..., None] * up[:, None, :]
         )
         verts = ring[:-1].reshape(-1, 3)  # the last sample is the tip apex
@@ -117,10 +129,16 @@ class Tongue:
     def pose(self, values: dict, jaw) -> np.ndarray:
         """World vertices for tongue channels ``values`` and ``jaw`` (Jaw or None, angle in
         ``values['jaw_deg']``): deformed in the jaw's frame, then turned with it."""
-        raise_, prot, height, back = (min(max(float(values.get(c, 0.0)), 0.0), 1.0) for c in CHANNELS)
+        raise_, prot, height, back = (
+            min(max(float(values.get(c, 0.0)), 0.0), 1.0) for c in CHANNELS
+        )
         jaw_deg = float(values.get("jaw_deg", 0.0))
         if not (raise_ or prot or height or back):
-            return self.vertices if jaw is None or jaw_deg == 0.0 else jaw.rotate(self.vertices, jaw_deg)
+            return (
+                self.vertices
+                if jaw is None or jaw_deg == 0.0
+                else jaw.rotate(self.vertices, jaw_deg)
+            )
         theta = np.radians(jaw_deg) if jaw is not None else 0.0
 
         def to_jaw(p):
@@ -233,10 +251,16 @@ def build_tongue(
     for j in range(n_ring - 1):
         a = j * n_p + np.arange(n_p)
         b = (j + 1) * n_p + np.arange(n_p)
-        faces += [np.stack([a, np.roll(a, -1), np.roll(b, -1)], -1), np.stack([a, np.roll(b, -1), b], -1)]
+        faces += [
+            np.stack([a, np.roll(a, -1), np.roll(b, -1)], -1),
+            np.stack([a, np.roll(b, -1), b], -1),
+        ]
     apex, root = n_ring * n_p, n_ring * n_p + 1
     last, first = (n_ring - 1) * n_p + np.arange(n_p), np.arange(n_p)
-    faces += [np.stack([last, np.roll(last, -1), np.full(n_p, apex)], -1), np.stack([first, np.full(n_p, root), np.roll(first, -1)], -1)]
+    faces += [
+        np.stack([last, np.roll(last, -1), np.full(n_p, apex)], -1),
+        np.stack([first, np.full(n_p, root), np.roll(first, -1)], -1),
+    ]
     faces = np.vstack(faces)
     t = Tongue(
         ctrl=ctrl,
@@ -248,7 +272,12 @@ def build_tongue(
         faces=faces,
         vertices=np.zeros((0, 3)),
         tip_index=apex,
-        alveolar=up_edge + [0.0, sec.f("ridge_above_upper_edge", 0, 15), -up["thickness"] - sec.f("ridge_behind_incisors", 0, 10)],
+        alveolar=up_edge
+        + [
+            0.0,
+            sec.f("ridge_above_upper_edge", 0, 15),
+            -up["thickness"] - sec.f("ridge_behind_incisors", 0, 10),
+        ],
         interdental_z=up["z_front"] + sec.f("protrude_beyond_incisors", -3, 10),
         upper_edge=up_edge,
         upper_lingual_z=up["z_front"] - up["thickness"],
