@@ -26,7 +26,8 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
 1b. **Labiodental contact** (channel ``labiodental`` in [0, 1], for /f v/).  Each lower
    inner-contour vertex within the upper incisors' reach moves the fraction ``a`` of the way
    to its target on the upper arch: ``labiodental_lift_mm`` above the incisal edge and
-   ``teeth_margin_mm`` in front of the central incisors' labial face (the arch's front within
+   pressed ``labiodental_press_mm`` against the central incisors' labial face (the teeth
+   constraint then settles it just in front; the arch's front within
    ``labiodental_flat_mm`` of the midline: laterally the lip does not follow the arch back),
    weighted by a cosine window that is 1 at the midline and 0 at ``labiodental_reach_mm``; the move is spread onto the lower lip by the same fall-off weights as
    closure.  The lower lip does it alone (the upper lip is raised, if at all, by muscles).
@@ -105,6 +106,7 @@ class ContactParams:
     labiodental_lift_mm: float = 0.8
     labiodental_reach_mm: float = 24.0
     labiodental_flat_mm: float = 4.0
+    labiodental_press_mm: float = 0.5
 
     @classmethod
     def from_table(cls, table: DataTable) -> ContactParams:
@@ -129,6 +131,7 @@ class ContactParams:
             labiodental_lift_mm=num("labiodental_lift_mm", -3.0, 5.0),
             labiodental_reach_mm=num("labiodental_reach_mm", 1.0, 60.0),
             labiodental_flat_mm=num("labiodental_flat_mm", 0.0, 20.0),
+            labiodental_press_mm=num("labiodental_press_mm", 0.0, 3.0),
         )
         for key in ("upper_spread_mm", "lower_spread_mm", "teeth_soft_mm", "teeth_taper_mm"):
             if getattr(params, key) <= 0.0:
@@ -341,14 +344,10 @@ class FaceContact:
         # Toward the central incisors' labial face (laterally the lip does not follow the
         # arch back; the teeth push keeps any part that meets the arch outside it).
         x0 = np.clip(x, -p.labiodental_flat_mm, p.labiodental_flat_mm)
-        target = np.stack(
-            [
-                x,
-                np.full_like(x, arch.y_bottom + p.labiodental_lift_mm),
-                arch.front_z(x0) + p.teeth_margin_mm,
-            ],
-            -1,
-        )
+        # The lip presses against the labial face (aims labiodental_press_mm behind it): the
+        # teeth constraint then settles it just in front, in contact.
+        z_target = arch.front_z(x0) - p.labiodental_press_mm
+        target = np.stack([x, np.full_like(x, arch.y_bottom + p.labiodental_lift_mm), z_target], -1)
         # Never above the upper lip's contour.
         target[:, 1] = np.minimum(target[:, 1], skin[self._upper, 1])
         delta = amount * self._ld_window[:, None] * (target - lo)
