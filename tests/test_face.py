@@ -206,12 +206,18 @@ def _measures(face) -> dict[str, float]:
         "mouth_width": face.lip_width(v),
         "interpupillary": float(np.linalg.norm(lm["eye_centre_l"] - lm["eye_centre_r"])),
         "nose_height": float(lm["nasion"][1] - lm["subnasale"][1]),
-        # go-go: the lower face's width just above the jaw's lower border, in front of the
-        # condyles (so the neck behind does not count).
+        # go-go: the lower face's width at the height of the jaw's angles (a fifth of the way
+        # from gnathion to nasion), in front of the condyles (so the neck behind does not count).
         "jaw_width": float(
             np.ptp(
                 v[
-                    (np.abs(v[:, 1] - (lm["gnathion"][1] + 22)) < 1.5)
+                    (
+                        np.abs(
+                            v[:, 1]
+                            - (lm["gnathion"][1] + 0.2 * (lm["nasion"][1] - lm["gnathion"][1]))
+                        )
+                        < 1.5
+                    )
                     & (v[:, 2] > lm["condyle_l"][2]),
                     0,
                 ]

@@ -95,19 +95,14 @@ def test_frontal_detector_finds_the_face_open_and_closed(name, view):
         ), (name, view, label)
 
 
-@pytest.mark.xfail(
-    reason="the profile cascade does not find the built-in faces yet (see docs/faces.md)",
-    strict=False,
-)
-@pytest.mark.parametrize("name", ["default"])
-def test_profile_detector_finds_the_face(name):
+@pytest.mark.parametrize("name", PRESETS)
+def test_profile_detector_finds_the_face_open_and_closed(name):
+    # OpenCV's profile cascade is the weaker of the two: on these renders it fires with 2-5
+    # neighbouring detections (the child's is the weakest); 2 is asked for here.
     face = load_face(name)
     images, _ = renders(face, "profile", [{}, OPEN])
-    for image in images:
-        found = [
-            len(detect("haarcascade_profileface.xml", im)) for im in (image, image[:, ::-1].copy())
-        ]
-        assert max(found) >= 1
+    for image, label in zip(images, ("closed", "open"), strict=True):
+        assert len(detect("haarcascade_profileface.xml", image, neighbours=2)) >= 1, (name, label)
 
 
 def test_eyes_have_highlights_and_faces_have_distinct_colours():

@@ -115,5 +115,20 @@ def paint_skin(
         half = p.f("brow_thickness", 1, 12) * (1 - 0.6 * np.clip(t, 0, 1)) / 2
         band = 1 - smoothstep(half * 0.55, half * 1.25, np.abs(y - centre))
         out = _mix(out, c.vec("brows", 3, 0, 1), p.f("brow_density", 0, 1) * band * inside * front)
+    # Hair: a cap over the cranium, its line high on the forehead, above the ears at the sides
+    # and low at the nape (painted, not modelled: no volume).
+    hair = p.f("hair", 0, 1)
+    hairline = np.where(
+        z > 0,
+        plan.y_brow
+        + p.f("hairline_above_brow", 10, 90)
+        - p.f("hairline_temple_drop", 0, 60) * (np.abs(x) / plan.head_half_width) ** 2,
+        plan.y_brow
+        + p.f("hairline_above_brow", 10, 90)
+        - p.f("hairline_temple_drop", 0, 60)
+        - p.f("hairline_nape_drop", 0, 150) * np.clip(-z / (0.5 * plan.head_length), 0, 1),
+    )
+    cap = smoothstep(hairline - 3.0, hairline + 5.0, y)
+    out = _mix(out, c.vec("hair", 3, 0, 1), hair * cap)
     lips = lipness(plan, reader, base, p.f("lip_edge_softness", 0.05, 2))
     return _mix(out, c.vec("lips", 3, 0, 1), lips)
