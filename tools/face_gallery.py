@@ -77,9 +77,7 @@ def main() -> None:
             (cols * tw - 150, 3 * th - 14), f"lipstim face: {name}", fill=(200, 200, 200)
         )
         path = args.out / f"{name}.png"
-        sheet.quantize(colors=192, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
-            path, optimize=True
-        )
+        sheet.save(path, optimize=True)
         print(f"wrote {path} ({path.stat().st_size // 1024} KiB)")
 
 
