@@ -228,6 +228,8 @@ def test_cli_face_rig_check_rig_and_still(tmp_path):
     assert listed.returncode == 0
     first = [line.split()[0] for line in listed.stdout.splitlines()]
     assert {"adult_female", "adult_male", "child", "default"} <= set(first)
+    described = run_lipstim("face", "adult_male")
+    assert described.returncode == 0 and "zygomatic_major_l" in described.stdout, described.stderr
     ply, lm, rig = tmp_path / "c.ply", tmp_path / "c.landmarks.toml", tmp_path / "c.rig.toml"
     assert run_lipstim("face", "child", "--export", ply, "--landmarks", lm).returncode == 0
     made = run_lipstim("rig", ply, "--landmarks", lm, "-o", rig)

@@ -10,8 +10,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from visemes.errors import LipstimError
 
 EPILOG = """\
@@ -238,6 +236,8 @@ def _face(args) -> int:
         for name, description in list_presets():
             print(f"{name:<14} {description}")
         return 0
+    import numpy as np
+
     from stimuli.face.face import load_face
 
     face = load_face(args.name)
