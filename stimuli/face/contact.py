@@ -23,6 +23,16 @@ muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
    lips bend into contact rather than the contour row alone moving (no kink).  Where no pair
    interpenetrates and ``c = 0`` nothing moves.
 
+1b. **Labiodental contact** (channel ``labiodental`` in [0, 1], for /f v/).  Each lower
+   inner-contour vertex within the upper incisors' reach moves the fraction ``a`` of the way
+   to its target on the upper arch: ``labiodental_lift_mm`` above the incisal edge and
+   pressed ``labiodental_press_mm`` against the central incisors' labial face (the teeth
+   constraint then settles it just in front; the arch's front within
+   ``labiodental_flat_mm`` of the midline: laterally the lip does not follow the arch back),
+   weighted by a cosine window that is 1 at the midline and 0 at ``labiodental_reach_mm``; the move is spread onto the lower lip by the same fall-off weights as
+   closure.  The lower lip does it alone (the upper lip is raised, if at all, by muscles).
+   The lower lip never rises above the upper lip's contour (the lip gap stays >= 0).
+
 2. **Lips vs teeth.**  Each tooth arch is the swept box it is built from
    (:func:`stimuli.face.builtin._arch`): in plan (x, z) the parabola
    ``z = z_front - depth * (x / half_width)^2`` for ``|x| <= half_width`` and the strip
@@ -62,6 +72,7 @@ from visemes.datafiles import DataTable
 from visemes.errors import LipstimError
 
 CLOSURE_CHANNEL = "lip_closure"
+LABIODENTAL_CHANNEL = "labiodental"
 UP = np.array([0.0, 1.0, 0.0])
 
 
@@ -92,6 +103,10 @@ class ContactParams:
     teeth_soft_mm: float
     teeth_taper_mm: float
     teeth_reach_mm: float
+    labiodental_lift_mm: float = 0.8
+    labiodental_reach_mm: float = 24.0
+    labiodental_flat_mm: float = 4.0
+    labiodental_press_mm: float = 0.5
 
     @classmethod
     def from_table(cls, table: DataTable) -> ContactParams:
@@ -113,6 +128,10 @@ class ContactParams:
             teeth_soft_mm=num("teeth_soft_mm", 0.0, 5.0),
             teeth_taper_mm=num("teeth_taper_mm", 0.0, 20.0),
             teeth_reach_mm=num("teeth_reach_mm", 0.0, 100.0),
+            labiodental_lift_mm=num("labiodental_lift_mm", -3.0, 5.0),
+            labiodental_reach_mm=num("labiodental_reach_mm", 1.0, 60.0),
+            labiodental_flat_mm=num("labiodental_flat_mm", 0.0, 20.0),
+            labiodental_press_mm=num("labiodental_press_mm", 0.0, 3.0),
         )
         for key in ("upper_spread_mm", "lower_spread_mm", "teeth_soft_mm", "teeth_taper_mm"):
             if getattr(params, key) <= 0.0:
@@ -213,12 +232,19 @@ class FaceContact:
         # - for the lower (lower_share, fading); the contour vertices take their full share.
         # Only the rows that move are kept.
         n, m = len(rest), upper.size
-        wu = falloff_spread(
-            rest, upper, landmarks["upper_lip_region_index"], params.upper_spread_mm
-        ).tolil()
-        wl = falloff_spread(
-            rest, lower, landmarks["lower_lip_region_index"], params.lower_spread_mm
-        ).tolil()
+        rings = landmarks.get("lining_rings_index")
+        lining = np.zeros(0, np.int64) if rings is None else np.asarray(rings).ravel()
+        region_u = np.setdiff1d(landmarks["upper_lip_region_index"], lining)
+        region_l = np.setdiff1d(landmarks["lower_lip_region_index"], lining)
+        wu = falloff_spread(rest, upper, region_u, params.upper_spread_mm).tolil()
+        wl = falloff_spread(rest, lower, region_l, params.lower_spread_mm).tolil()
+        if rings is not None:
+            # The lips' inner lining follows its own column's contour vertex (by topology:
+            # the nearest contour vertex in space can be another column's as the lining
+            # rolls in), fading with rest distance from it.
+            self._lining_spread(
+                rest, np.asarray(rings), landmarks["mouth_loop_index"], upper, lower, wu, wl
+            )
         contour = np.concatenate([upper, lower])
         wu[contour] = 0.0
         wl[contour] = 0.0
@@ -229,6 +255,16 @@ class FaceContact:
         rows = np.unique(share.nonzero()[0])
         self._spread_rows = rows
         self._spread = share[rows].tocsr()  # (R, M)
+        # The lower lip alone (labiodental contact): its contour and the lip around it.
+        lower_only = (wl.tocsr() + eyl).tocsr()
+        lower_only.eliminate_zeros()
+        rows = np.unique(lower_only.nonzero()[0])
+        self._lower_rows = rows
+        self._lower_spread = lower_only[rows].tocsr()
+        self._upper_arch = arches.get("teeth_upper")
+        x = rest[lower, 0]
+        u = np.clip(np.abs(x) / params.labiodental_reach_mm, 0.0, 1.0)
+        self._ld_window = 0.5 * (1.0 + np.cos(np.pi * u))
 
         # Teeth: the candidate skin vertices (within reach of an arch at rest), and per
         # arch the box, in its own frame, outside which no push can be needed: beyond the
@@ -264,6 +300,23 @@ class FaceContact:
             )
             self._arches.append((name, arch, jaws.get(name), box, corners))
 
+    def _lining_spread(self, rest, rings, loop, upper, lower, wu, wl) -> None:
+        p = self.params
+        pos_u = {int(v): k for k, v in enumerate(upper)}
+        pos_l = {int(v): k for k, v in enumerate(lower)}
+        for c, v in enumerate(loop):
+            v = int(v)
+            if v in pos_u:
+                w, k, radius = wu, pos_u[v], p.upper_spread_mm
+            elif v in pos_l:
+                w, k, radius = wl, pos_l[v], p.lower_spread_mm
+            else:
+                continue
+            d = np.linalg.norm(rest[rings[:, c]] - rest[v], axis=1)
+            w[rings[:, c], k] = np.cos(
+                0.5 * np.pi * np.clip(d / radius, 0.0, 1.0)
+            )  # as falloff_spread
+
     # --- the two constraints -----------------------------------------------------------------
 
     def close_lips(self, skin: np.ndarray, closure: float) -> np.ndarray:
@@ -278,6 +331,30 @@ class FaceContact:
             neg = skin[self._upper, 1] < skin[self._lower, 1]
             if np.any(neg):
                 skin[self._lower[neg], 1] = skin[self._upper[neg], 1]
+        return skin
+
+    def labiodental(self, skin: np.ndarray, amount: float) -> np.ndarray:
+        """Step 1b, in place on ``skin``: the lower lip to the upper incisors. Returns skin."""
+        arch = self._upper_arch
+        if amount <= 0.0 or arch is None:
+            return skin
+        p = self.params
+        lo = skin[self._lower]
+        x = lo[:, 0]
+        # Toward the central incisors' labial face (laterally the lip does not follow the
+        # arch back; the teeth push keeps any part that meets the arch outside it).
+        x0 = np.clip(x, -p.labiodental_flat_mm, p.labiodental_flat_mm)
+        # The lip presses against the labial face (aims labiodental_press_mm behind it): the
+        # teeth constraint then settles it just in front, in contact.
+        z_target = arch.front_z(x0) - p.labiodental_press_mm
+        target = np.stack([x, np.full_like(x, arch.y_bottom + p.labiodental_lift_mm), z_target], -1)
+        # Never above the upper lip's contour.
+        target[:, 1] = np.minimum(target[:, 1], skin[self._upper, 1])
+        delta = amount * self._ld_window[:, None] * (target - lo)
+        skin[self._lower_rows] += self._lower_spread @ delta
+        neg = skin[self._upper, 1] < skin[self._lower, 1]
+        if np.any(neg):
+            skin[self._lower[neg], 1] = skin[self._upper[neg], 1]
         return skin
 
     def push_off_teeth(self, skin: np.ndarray, jaw_deg: float) -> np.ndarray:
@@ -372,9 +449,13 @@ class FaceContact:
         skin[idx[hit]] += horiz * (need / (hn * hn))[:, None]
         return idx[hit]
 
-    def apply(self, skin: np.ndarray, closure: float, jaw_deg: float) -> np.ndarray:
-        """New (N, 3) skin: :meth:`close_lips` then :meth:`push_off_teeth` (module docstring)."""
+    def apply(
+        self, skin: np.ndarray, closure: float, jaw_deg: float, labiodental: float = 0.0
+    ) -> np.ndarray:
+        """New (N, 3) skin: :meth:`close_lips`, :meth:`labiodental`, then
+        :meth:`push_off_teeth` (module docstring)."""
         out = np.array(skin, dtype=np.float64, copy=True)
         self.close_lips(out, closure)
+        self.labiodental(out, labiodental)
         self.push_off_teeth(out, jaw_deg)
         return out
