@@ -25,8 +25,11 @@ def test_rest_pose(face):
     assert m.min_lip_gap_mm(face, rest) == 0.0
     assert m.lip_protrusion_mm(face, rest) == 0.0
     assert m.jaw_deg(face, rest) == 0.0
-    corner_l = face.parts["skin"].vertices[int(lm["mouth_corner_l_index"])]
-    assert m.lip_width_mm(face, rest) == pytest.approx(2 * abs(corner_l[0]))
+    skin = face.parts["skin"].vertices
+    corner_l, corner_r = (skin[int(lm[f"mouth_corner_{s}_index"])] for s in "lr")
+    # The corners mirror each other about x = 0 (to 0.01 mm), so the width is twice |x|.
+    assert corner_l[0] == pytest.approx(-corner_r[0], abs=0.01)
+    assert m.lip_width_mm(face, rest) == pytest.approx(2 * abs(corner_l[0]), abs=0.02)
     # At rest the lower incisor edge sits above the upper one (overbite): negative gap.
     expect = lm["upper_incisor_edge"][1] - lm["lower_incisor_edge"][1]
     assert m.incisor_gap_mm(face, rest) == pytest.approx(expect) and expect < 0

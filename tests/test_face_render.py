@@ -19,13 +19,22 @@ OPEN = {"jaw_deg": 14.0, "risorius_l": 0.1, "risorius_r": 0.1}  # /AA/
 
 
 def renders(face, view, poses, size=(640, 480), parts=None, antialias="none"):
-    """sRGB images of the poses in a view (no supersampling: the detectors do not need it)."""
-    from stimuli.encode.colour import transfer_lut
-    from stimuli.render.pyrender_adapter import FaceRenderer
+    """sRGB uint8 images of the poses in a view through lipstim's renderer (no supersampling:
+    the detectors do not need it), and the camera it framed."""
+    from stimuli.encode.colour import output
+    from stimuli.face.params import load_face_table
+    from stimuli.render.renderer import FaceRenderer
 
-    lut = transfer_lut("gamma-2.2", "srgb")
-    with FaceRenderer(parts or face.parts, view=view, size=size, antialias=antialias) as r:
-        return [lut[r.render(face.pose(p))] for p in poses], r.view
+    with FaceRenderer(
+        parts or face.parts,
+        view=view,
+        size=size,
+        antialias=antialias,
+        outputs=[output("srgb", "srgb", "uint8")],
+        landmarks=face.landmarks,
+        face_table=None if parts else dict(load_face_table(face.name).data),
+    ) as r:
+        return [r.render(face.pose(p)) for p in poses], r.camera
 
 
 def flat(face, colours: dict):
@@ -61,10 +70,13 @@ def project(view, points, size):
 
 
 def detect(cascade_name, image, neighbours=3):
+    """OpenCV's stock Haar cascade on the grey image: boxes with at least ``neighbours``
+    overlapping detections, scanning scales 5% apart (1.1, the usual default, skips scales at
+    which the weak profile cascade fires on these renders)."""
     cascade = cv2.CascadeClassifier(cv2.data.haarcascades + cascade_name)
     grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
     return cascade.detectMultiScale(
-        grey, scaleFactor=1.1, minNeighbors=neighbours, minSize=(80, 80)
+        grey, scaleFactor=1.05, minNeighbors=neighbours, minSize=(80, 80)
     )
 
 
@@ -97,12 +109,12 @@ def test_frontal_detector_finds_the_face_open_and_closed(name, view):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_profile_detector_finds_the_face_open_and_closed(name):
-    # OpenCV's profile cascade is the weaker of the two: on these renders it fires with 2-5
-    # neighbouring detections (the child's is the weakest); 2 is asked for here.
+    # OpenCV's profile cascade is the weaker of the two: on these renders (scale step 1.05) it
+    # fires with 5-12 neighbouring detections; 3 is asked for here.
     face = load_face(name)
     images, _ = renders(face, "profile", [{}, OPEN])
     for image, label in zip(images, ("closed", "open"), strict=True):
-        assert len(detect("haarcascade_profileface.xml", image, neighbours=2)) >= 1, (name, label)
+        assert len(detect("haarcascade_profileface.xml", image, neighbours=3)) >= 1, (name, label)
 
 
 def test_eyes_have_highlights_and_faces_have_distinct_colours():

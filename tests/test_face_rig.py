@@ -134,9 +134,13 @@ def test_a_primitive_with_a_cut_mouth_is_rigged_and_renders(tmp_path):
     open_ = face.pose({"jaw_deg": 14.0})
     assert face.lip_aperture(open_["skin"]) > 5.0
     assert face.lip_aperture(face.pose({"jaw_deg": 4.0, "lip_closure": 1.0})["skin"]) <= 0.5
-    from stimuli.render.pyrender_adapter import FaceRenderer
+    from stimuli.encode.colour import output
+    from stimuli.render.renderer import FaceRenderer
 
-    with FaceRenderer(face.parts, view="front", size=(160, 120), antialias="none") as r:
+    srgb = [output("srgb", "srgb", "uint8")]
+    with FaceRenderer(
+        face.parts, size=(160, 120), antialias="none", outputs=srgb, landmarks=face.landmarks
+    ) as r:
         shut, wide = r.render(face.pose({})), r.render(open_)
     lum = [im.astype(float).mean(axis=-1) for im in (shut, wide)]
     assert lum[0].std() > 10  # a head on the background, not an empty frame

@@ -58,7 +58,7 @@ def test_preset_errors_name_the_file_and_key(tmp_path):
     with pytest.raises(LipstimError, match="unknown background 'red'"):
         load_background("red")
     bad.write_text('[views.x]\nyfov_deg = 20\nregion = ["nose_tip", "navel"]\n')
-    with pytest.raises(LipstimError, match="unknown landmark 'navel'; valid: chin"):
+    with pytest.raises(LipstimError, match="unknown landmark 'navel'; valid: .*, chin, .*nose_tip"):
         from stimuli.face.face import load_face
 
         f = load_face()

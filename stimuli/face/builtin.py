@@ -167,7 +167,7 @@ def build_head(table: DataTable, reader: Reader | None = None):
     landmarks["tongue_tip"] = tg.vertices[tg.tip_index]
 
     # --- colours --------------------------------------------------------------------------------
-    skin_col = paint.paint_skin(plan, reader, skin, base, nrm_all, fis)
+    skin_col, skin_lips = paint.paint_skin(plan, reader, skin, base, nrm_all, fis)
     depth = np.zeros(len(skin))
     depth[n_before:] = np.repeat(
         np.arange(1, len(lining.rings) + 1) / len(lining.rings), lining.loop.size
@@ -177,14 +177,16 @@ def build_head(table: DataTable, reader: Reader | None = None):
         + (colours["lining"] - colours["lips"]) * np.clip(depth, 0, 1)[:, None] ** 0.7
     )
     skin_col[n_before:] = lining_col[n_before:]
+    skin_lips[n_before:] = 1.0  # the inner lining is wet lip surface all the way in
 
-    def part(name, verts, f, col, material):
+    def part(name, verts, f, col, material, lip_weights=None):
         verts = np.asarray(verts, dtype=np.float64)
         colour = np.broadcast_to(np.asarray(col, dtype=np.float64), verts.shape).copy()
-        return Part(name, verts, np.asarray(f, dtype=np.int64), colour, _material(reader, material))
+        faces_ = np.asarray(f, dtype=np.int64)
+        return Part(name, verts, faces_, colour, _material(reader, material), lip_weights)
 
     parts = {
-        "skin": part("skin", skin, faces, skin_col, "skin"),
+        "skin": part("skin", skin, faces, skin_col, "skin", skin_lips),
         "eyes": part("eyes", ev.ball_vertices, ev.ball_faces, ev.ball_colours, "eyes"),
         "eyelids": part("eyelids", ev.lid_vertices, ev.lid_faces, ev.lid_colours, "skin"),
         "mouth": part("mouth", cavity.vertices, cavity.faces, cavity.colours, "mouth"),

@@ -20,6 +20,9 @@ class Part:
     colours : (N, 3) float64, linear-light RGB in [0, 1].
     material : dict
         ``roughness`` and ``metallic`` in [0, 1].
+    lips : (N,) float64 in [0, 1], or None
+        How much each vertex is lip (the red lip and its wet inner lining), for the renderer's
+        lips material.  None: not known (the renderer then infers it from the colours).
     """
 
     name: str
@@ -27,6 +30,7 @@ class Part:
     faces: np.ndarray
     colours: np.ndarray
     material: dict
+    lips: np.ndarray | None = None
 
 
 def vertex_normals_operator(n_vertices: int, faces: np.ndarray):

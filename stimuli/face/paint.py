@@ -40,8 +40,9 @@ def paint_skin(
     base: np.ndarray,
     normals: np.ndarray,
     fis: Fissure,
-) -> np.ndarray:
-    """(N, 3) albedo for the skin vertices (``base``: positions before the eye carving)."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 3)`` albedo for the skin vertices (``base``: positions before the eye carving),
+    and ``(N,)`` lip weights in [0, 1] (the red lip, softened at its edge)."""
     c, p = reader["colours"], reader["paint"]
     out = np.broadcast_to(c.vec("skin", 3, 0, 1), skin.shape).copy()
     x, y, z = skin[:, 0], skin[:, 1], skin[:, 2]
@@ -131,4 +132,4 @@ def paint_skin(
     cap = smoothstep(hairline - 3.0, hairline + 5.0, y)
     out = _mix(out, c.vec("hair", 3, 0, 1), hair * cap)
     lips = lipness(plan, reader, base, p.f("lip_edge_softness", 0.05, 2))
-    return _mix(out, c.vec("lips", 3, 0, 1), lips)
+    return _mix(out, c.vec("lips", 3, 0, 1), lips), np.clip(lips, 0.0, 1.0)

@@ -2,9 +2,9 @@
 
 Defaults by kind of part are in ``stimuli/render/data/materials.toml``; a face's own
 ``[materials.PART]`` table may override ``specular`` and ``shininess`` (optional keys).  The
-lips are part of the skin mesh: each skin vertex gets a lip weight from its colour (how far it
-lies from the face's ``skin`` colour toward its ``lips`` colour), and the lips material is
-blended in by that weight.
+lips are part of the skin mesh, and the lips material is blended in by each vertex's lip
+weight: the face's own (``Part.lips``, which the generated faces paint), else one inferred
+from its colour (how far it lies from the face's ``skin`` colour toward its ``lips`` colour).
 """
 
 from __future__ import annotations
@@ -104,13 +104,23 @@ def vertex_materials(
         attrs = np.empty((len(part.vertices), 2), dtype=np.float64)
         attrs[:] = (mat.specular, mat.shininess)
         record[name] = mat.as_dict()
-        if name == "skin" and "skin" in colours and LIPS in colours:
+        own = getattr(part, "lips", None)
+        inferred = name == "skin" and "skin" in colours and LIPS in colours
+        if own is not None or inferred:
             lips = _override(defaults.get(LIPS, mat), face_materials.get(LIPS))
-            w = lip_weights(part.colours, colours["skin"], colours[LIPS])[:, None]
+            if own is not None:
+                w, how = (
+                    np.clip(np.asarray(own, dtype=np.float64), 0.0, 1.0),
+                    "the face's lip weights",
+                )
+            else:
+                w = lip_weights(part.colours, colours["skin"], colours[LIPS])
+                how = "skin-to-lips colour weight"
+            w = w[:, None]
             attrs = attrs * (1.0 - w) + np.array([lips.specular, lips.shininess]) * w
             record[LIPS] = {
                 **lips.as_dict(),
-                "blended_by": "skin-to-lips colour weight",
+                "blended_by": how,
                 "vertices_with_weight_over_half": int((w > 0.5).sum()),
             }
         out[name] = attrs.astype(np.float32)

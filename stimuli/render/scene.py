@@ -23,6 +23,7 @@ from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
 
 HEAD_REGION = "head"
+CHIN_LANDMARKS = ("chin", "gnathion")  # the lowest of these bounds the "head" region
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class ViewSpec:
     elevation_deg: float = 0.0
     region: tuple[str, ...] = (HEAD_REGION,)
     fill: float = 0.8
+    below_chin_mm: float | None = None
     eye: tuple[float, float, float] | None = None
     target: tuple[float, float, float] | None = None
 
@@ -172,6 +174,11 @@ def load_view(name: str, presets: str | Path = "views") -> ViewSpec:
         elevation_deg=table.number(v, "elevation_deg", where, lo=-80.0, hi=80.0, default=0.0),
         region=region,
         fill=table.number(v, "fill", where, lo=0.05, hi=1.0, default=0.8),
+        below_chin_mm=(
+            table.number(v, "below_chin_mm", where, lo=0.0, hi=500.0)
+            if "below_chin_mm" in v
+            else None
+        ),
         eye=eye,
         target=target,
     )
@@ -221,7 +228,14 @@ def _direction(view: ViewSpec) -> tuple[np.ndarray, np.ndarray]:
 def region_points(view: ViewSpec, parts: Mapping, landmarks: Mapping) -> np.ndarray:
     """The rest-pose points a view frames: every part's vertices, or named landmarks."""
     if view.region == (HEAD_REGION,):
-        return np.vstack([np.asarray(p.vertices, dtype=np.float64) for p in parts.values()])
+        pts = np.vstack([np.asarray(p.vertices, dtype=np.float64) for p in parts.values()])
+        chins = [np.asarray(landmarks[k], dtype=np.float64).reshape(3) for k in CHIN_LANDMARKS
+                 if k in landmarks]  # fmt: skip
+        if view.below_chin_mm is None or not chins:
+            return pts
+        # A head on a neck: frame the head, down to below_chin_mm under the lowest chin point.
+        floor = min(c[1] for c in chins) - view.below_chin_mm
+        return pts[pts[:, 1] >= floor]
     points = []
     for name in view.region:
         value = landmarks.get(name)
