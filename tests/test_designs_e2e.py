@@ -139,9 +139,11 @@ def test_contact_sheet_shows_the_mouth_open_on_the_vowel_and_shut_on_b(vcv):
     for i in range(5):  # tiles are 160 px wide with 4 px gaps, below the title
         x = 4 + i * 164
         tiles.append(img[24 : 24 + 120, x : x + 160])
-    dark = [(t.sum(axis=2) < 90).sum() for t in tiles]
-    # At 160x120 the whole head is framed, so the open mouth is a few dozen dark pixels; on
-    # /b/ there are none.
+    # Dark pixels that are not dark at rest (tile 0, silence: hair, brows and nostrils are
+    # dark there too).  At 160x120 the whole head is framed, so the open mouth is a few
+    # dozen; on /b/ there are none.
+    rest_dark = tiles[0].sum(axis=2) < 90
+    dark = [((t.sum(axis=2) < 90) & ~rest_dark).sum() for t in tiles]
     assert dark[2] <= 2 and dark[1] >= 20 and dark[3] >= 20, dark
 
 
@@ -162,8 +164,9 @@ def test_index_page_embeds_every_video_and_links_only_existing_files(vcv):
 
 def test_framing_matches_the_rendered_face(vcv):
     # The face width and mouth centre the framing projects are where the rendered frames
-    # put them: the face's silhouette at cheek height, and the pixels that change most
-    # between the rest frame and the widest-open frame.
+    # put them: the face's silhouette at cheek height (rendered without the ears, which
+    # "face width" excludes), and the mouth opening in
+    # the widest-open frame (pixels dark there and not at rest).
     code = (
         "import json, numpy as np\n"
         "from stimuli.designs.framing import framing_from_sidecar\n"
@@ -179,9 +182,15 @@ def test_framing_matches_the_rendered_face(vcv):
         "ap = np.array(sc['measures']['lip_aperture_mm'])\n"
         f"f = frames_at({str(vcv / 'aba.mp4')!r}, [0, int(ap.argmax())])\n"
         "rest, wide = f[0].astype(int), f[int(ap.argmax())].astype(int)\n"
-        "fg = np.abs(rest[row] - rest[2, 2]).max(axis=1) > 12\n"
+        "from stimuli.encode.colour import output\n"
+        "from stimuli.render.renderer import FaceRenderer\n"
+        "head = {k: p for k, p in face.parts.items() if k != 'ears'}\n"
+        "with FaceRenderer(head, size=(160, 120), camera=view, antialias='none',\n"
+        "                  outputs=[output('s', 'srgb', 'uint8')]) as r:\n"
+        "    bare = r.render().astype(int)\n"
+        "fg = np.abs(bare[row] - bare[2, 2]).max(axis=1) > 12\n"
         "xs = np.flatnonzero(fg)\n"
-        "d = np.abs(wide - rest).sum(axis=2) > 60\n"
+        "d = (wide.sum(axis=2) < 150) & (rest.sum(axis=2) >= 150)\n"
         "yy, xx = np.nonzero(d)\n"
         "print(json.dumps({'face_px': fr.face_px, 'width': int(xs.max() - xs.min() + 1),"
         " 'cx': fr.mouth_cx, 'cy': fr.mouth_cy, 'mw': fr.mouth_width_px,"
