@@ -135,23 +135,12 @@ def test_faster_speech_undershoots_gradually(face, method):
     assert aperture_fast >= 8.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the default rig has no lower-lip muscle that retracts and raises the lower lip "
-    "(no mentalis / orbicularis oris inferior pull, no lip_closure yet): in /afa/ /ava/ the "
-    "lower lip's inner contour stays about 7 mm in front of the upper incisor edge",
-)
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(("text", "symbol"), [("a/f/a", "F"), ("a/v/a", "V")])
 def test_labiodentals_reach_lower_lip_to_incisor_contact(face, method, text, symbol):
     assert during(face, text, symbol, m.lip_to_incisor_mm, method).min() <= 1.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the tongue has no controls yet (it only rides the jaw): its tip stays about "
-    "23-28 mm behind the upper incisor edge, so /θ ð/ cannot show it",
-)
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(("text", "symbol"), [("a/th/a", "TH"), ("a/dh/a", "DH")])
 def test_dentals_show_the_tongue_tip(face, method, text, symbol):

@@ -16,23 +16,9 @@ from visemes.targets import load_targets
 
 PRESETS = ("default", "adult_female", "adult_male", "child")
 
-# The channel values issue 4 proposes for visemes/data/targets.toml (see docs/faces.md); the
-# shipped table's own values win wherever it already has the channel.
-PROPOSED = {
-    "F": {
-        "labiodental": 1.0,
-        "levator_labii_superioris_l": 0.25,
-        "levator_labii_superioris_r": 0.25,
-    },
-    "TH": {"jaw_deg": 5.0, "tongue_tip_protrude": 1.0},
-    "T": {"tongue_tip_raise": 1.0},
-    "K": {"tongue_body_height": 1.0, "tongue_body_back": 0.6},
-}
-
-
 def target(symbol: str) -> dict:
-    table = load_targets()
-    return {**PROPOSED.get(symbol, {}), **dict(table[symbol].values)}
+    """The shipped table's values for ``symbol`` (visemes/data/targets.toml)."""
+    return dict(load_targets()[symbol].values)
 
 
 @pytest.fixture(scope="module", params=PRESETS)

@@ -21,14 +21,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 PRESETS = ("default", "adult_female", "adult_male", "child")
 VIEWS = ("front", "three-quarter", "profile", "mouth")
 VISEMES = ("AA", "IY", "UW", "M", "F", "TH")
-PROPOSED = {
-    "F": {
-        "labiodental": 1.0,
-        "levator_labii_superioris_l": 0.25,
-        "levator_labii_superioris_r": 0.25,
-    },
-    "TH": {"jaw_deg": 5.0, "tongue_tip_protrude": 1.0},
-}
 
 
 def main() -> None:
@@ -59,7 +51,7 @@ def main() -> None:
         for i, e in enumerate(EMOTIONS):
             wanted[(1, i + 1)] = ("front", expression_values(e, face.channels), e)
         for i, s in enumerate(VISEMES):
-            wanted[(2, i)] = ("mouth", {**PROPOSED.get(s, {}), **dict(targets[s].values)}, f"/{s}/")
+            wanted[(2, i)] = ("mouth", dict(targets[s].values), f"/{s}/")
         tiles = {}
         for view in VIEWS:  # one renderer at a time (EGL contexts share one display)
             with FaceRenderer(face.parts, view=view, size=(tw, th)) as r:

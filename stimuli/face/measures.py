@@ -117,10 +117,27 @@ def incisor_gap_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
 
 
 def lip_to_incisor_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
-    """Distance from the upper incisor edge to the nearest lower inner-lip contour point, mm."""
-    upper = np.asarray(face.landmarks["upper_incisor_edge"], dtype=np.float64)
-    lower = posed["skin"][np.asarray(face.landmarks["lower_lip_contour_index"], dtype=int)]
-    return float(np.min(np.linalg.norm(lower - upper, axis=1)))
+    """How close the lower lip comes to the upper incisors, mm (the /f v/ contact).
+
+    The smallest distance from the lower lip's vertices (the ``lower_lip_region_index``
+    landmark where the face has it, else its inner contour) to the surface of the posed
+    ``teeth_upper`` mesh.  A face without upper teeth measures to the ``upper_incisor_edge``
+    point instead.
+    """
+    key = (
+        "lower_lip_region_index"
+        if "lower_lip_region_index" in face.landmarks
+        else ("lower_lip_contour_index")
+    )
+    lower = posed["skin"][np.asarray(face.landmarks[key], dtype=int)]
+    teeth = face.parts.get("teeth_upper")
+    if teeth is None:
+        upper = np.asarray(face.landmarks["upper_incisor_edge"], dtype=np.float64)
+        return float(np.min(np.linalg.norm(lower - upper, axis=1)))
+    from stimuli.face.geometry import point_triangle_distance
+
+    vertices = posed.get("teeth_upper", teeth.vertices)
+    return float(np.min(point_triangle_distance(lower, vertices, teeth.faces)))
 
 
 def tongue_tip_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
