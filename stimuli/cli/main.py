@@ -9,7 +9,7 @@ import argparse
 import re
 import sys
 
-from stimuli.cli import audiovisual, continuum, doctor, experiment, sets, speech
+from stimuli.cli import audiovisual, continuum, doctor, experiment, faces, sets, speech
 from stimuli.cli.options import version
 from visemes.errors import LipstimError
 
@@ -30,6 +30,9 @@ examples:
   lipstim render aba.tracks.csv -o aba.mp4  render a tracks file (e.g. an edited one)
   lipstim continuum b d --steps 7 -o aba-ada
                                             a b..d continuum in track space, with trial lists
+  lipstim face --list                       the built-in faces (adult_female, adult_male, child)
+  lipstim still --face child --phoneme AA -o aa.png
+                                            one still of a pose
   lipstim doctor                            check OpenGL, ffmpeg, espeak-ng and packages
 
 Input is the VCV shorthand (a/b/a, aba, a/th/a; vowels a e i o u) or ARPAbet ("AA1 B AA1").
@@ -83,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     handlers = {}
-    for module in (speech, sets, continuum, audiovisual, experiment, doctor):
+    for module in (speech, faces, sets, continuum, audiovisual, experiment, doctor):
         handlers.update(module.add_parsers(sub, common))
     parser.set_defaults(handlers=handlers)
     return parser
