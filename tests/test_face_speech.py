@@ -16,6 +16,7 @@ from visemes.targets import load_targets
 
 PRESETS = ("default", "adult_female", "adult_male", "child")
 
+
 def target(symbol: str) -> dict:
     """The shipped table's values for ``symbol`` (visemes/data/targets.toml)."""
     return dict(load_targets()[symbol].values)
