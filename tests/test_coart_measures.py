@@ -61,11 +61,15 @@ def test_rounding_protrudes_and_narrows(face):
 
 def test_lip_to_incisor_and_tongue_tip_at_rest(face):
     rest = face.pose({})
-    upper = face.landmarks["upper_incisor_edge"]
-    lower_lip = face.parts["skin"].vertices[face.landmarks["lower_lip_contour_index"]]
-    assert m.lip_to_incisor_mm(face, rest) == pytest.approx(
-        np.linalg.norm(lower_lip - upper, axis=1).min()
-    )
+    lower_lip = face.parts["skin"].vertices[face.landmarks["lower_lip_region_index"]]
+    teeth = face.parts["teeth_upper"]
+    # The distance to the teeth's surface is at most the distance to its nearest vertex, and
+    # at least that less the longest edge of a tooth triangle.
+    nearest_vertex = np.linalg.norm(lower_lip[:, None] - teeth.vertices[None], axis=2).min()
+    tri = teeth.vertices[teeth.faces]
+    longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max()
+    d = m.lip_to_incisor_mm(face, rest)
+    assert nearest_vertex - longest <= d <= nearest_vertex + 1e-9 and d > 0
     assert m.tongue_tip_mm(face, rest) < 0  # the tongue lies behind the teeth
 
 

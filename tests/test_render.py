@@ -36,7 +36,8 @@ camera, working = r.camera, r.working
 r.close()
 # A renderer built directly on the deformed mesh, never updated: the reference.
 posed = face.pose({"jaw_deg": 20.0})
-parts = {k: Part(p.name, posed[k], p.faces, p.colours, p.material) for k, p in face.parts.items()}
+parts = {k: Part(p.name, posed[k], p.faces, p.colours, p.material, p.lips)
+         for k, p in face.parts.items()}
 ref_r = FaceRenderer(parts, view="mouth", size=size, backend=backend, outputs=outs, camera=camera)
 ref = ref_r.render()
 ref_r.close()

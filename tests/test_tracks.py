@@ -102,7 +102,8 @@ def test_csv_errors_name_file_and_line(tmp_path, aba):
     lines = aba.to_csv().splitlines()
     lines[3] = lines[3].rsplit(",", 1)[0] + ",abc"
     p.write_text("\n".join(lines))
-    with pytest.raises(LipstimError, match=r"bad.csv, line 4, column 'lip_closure': 'abc'"):
+    last = aba.channels[-1]
+    with pytest.raises(LipstimError, match=rf"bad.csv, line 4, column '{last}': 'abc'"):
         Tracks.from_csv(p)
     lines[3] = lines[3].rsplit(",", 1)[0] + ",nan"
     p.write_text("\n".join(lines))

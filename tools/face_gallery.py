@@ -6,8 +6,8 @@ in the mouth view.  Run from the repository root:
 
     python tools/face_gallery.py [--out docs/figures/faces] [--tile 224x168]
 
-The /F/ and /TH/ poses use the labiodental and tongue channels issue 4 proposes for
-visemes/data/targets.toml (PROPOSED below) wherever the shipped table lacks them.
+The visemes are the shipped targets (visemes/data/targets.toml), held; rendered through
+lipstim's own renderer (sRGB, studio lighting, ssaa2), as stimuli are.
 """
 
 from __future__ import annotations
@@ -26,10 +26,11 @@ VISEMES = ("AA", "IY", "UW", "M", "F", "TH")
 def main() -> None:
     from PIL import Image, ImageDraw
 
-    from stimuli.encode.colour import transfer_lut
+    from stimuli.encode.colour import output
     from stimuli.face.expressions import EMOTIONS, expression_values
     from stimuli.face.face import load_face
-    from stimuli.render.pyrender_adapter import FaceRenderer
+    from stimuli.face.params import load_face_table
+    from stimuli.render.renderer import FaceRenderer
     from visemes.targets import load_targets
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -37,7 +38,7 @@ def main() -> None:
     ap.add_argument("--tile", default="224x168")
     args = ap.parse_args()
     tw, th = (int(v) for v in args.tile.split("x"))
-    lut = transfer_lut("gamma-2.2", "srgb")
+    srgb = [output("srgb", "srgb", "uint8")]
     targets = load_targets()
     args.out.mkdir(parents=True, exist_ok=True)
     cols = 1 + len(EMOTIONS)
@@ -54,10 +55,17 @@ def main() -> None:
             wanted[(2, i)] = ("mouth", dict(targets[s].values), f"/{s}/")
         tiles = {}
         for view in VIEWS:  # one renderer at a time (EGL contexts share one display)
-            with FaceRenderer(face.parts, view=view, size=(tw, th)) as r:
+            with FaceRenderer(
+                face.parts,
+                view=view,
+                size=(tw, th),
+                outputs=srgb,
+                landmarks=face.landmarks,
+                face_table=dict(load_face_table(name).data),
+            ) as r:
                 for key, (v, values, label) in wanted.items():
                     if v == view:
-                        img = Image.fromarray(lut[r.render(face.pose(values))])
+                        img = Image.fromarray(r.render(face.pose(values)))
                         ImageDraw.Draw(img).text((4, 2), label, fill=(235, 235, 235))
                         tiles[key] = img
         rows = [[tiles[(j, i)] for i in range(cols) if (j, i) in tiles] for j in range(3)]

@@ -115,7 +115,7 @@ def add_parsers(sub, common) -> dict:
 
 
 def _continuum(args) -> int:
-    from stimuli.cli.sets import _set_summary, _validation_status
+    from stimuli.cli.sets import set_summary, validation_status
     from stimuli.designs.continuum import finish_continuum, plan_continuum, render_continuum
 
     if args.lists < 0:
@@ -141,8 +141,8 @@ def _continuum(args) -> int:
     if not args.quiet:
         axes = " x ".join(f"{ax.steps} {ax.kind} steps ({ax.spacing.name})" for ax in plan.axes)
         print(f"continuum {plan.stem}: {axes}; continuum.json")
-        _set_summary(args.output, len(paths), report)
-    return _validation_status(args.output, report)
+        set_summary(args.output, len(paths), report)
+    return validation_status(args.output, report)
 
 
 def _render(args) -> int:
