@@ -131,4 +131,13 @@ def add_parsers(sub, common) -> dict:
         epilog="example:\n  lipstim doctor\n  LIPSTIM_GL=osmesa lipstim doctor",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    return {"doctor": lambda args: run_doctor(print)}
+    return {"doctor": _doctor}
+
+
+def _doctor(args) -> int:
+    status = run_doctor(print)
+    if status:  # the report (stdout) lists the problems; one line on stderr says it failed
+        print(
+            "lipstim: error: lipstim is not ready; see the problems listed above", file=sys.stderr
+        )
+    return status

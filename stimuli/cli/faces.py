@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from stimuli.cli.options import size_arg, version
@@ -147,13 +148,21 @@ def _check_rig(args) -> int:
     if len(args.paths) > 2:
         raise LipstimError("check-rig takes [MESH] RIG (one or two paths)")
     mesh, rig = (args.paths[0], args.paths[1]) if len(args.paths) == 2 else (None, args.paths[0])
+    for what, path in (("rig", rig), ("mesh", mesh)):
+        if path is not None and not path.is_file():
+            raise LipstimError(
+                f"no {what} file {path}; make a rig with lipstim rig MESH --landmarks FILE -o RIG"
+            )
     findings = check_rig(rig, mesh)
     for line in findings:
         print(line)
     errors = sum(line.startswith("error") for line in findings)
-    if not errors and not args.quiet:
+    if errors:  # the findings are the report (stdout); one line on stderr says it failed
+        print(f"lipstim: error: {rig}: {errors} problem(s), listed above", file=sys.stderr)
+        return 1
+    if not args.quiet:
         print(f"{rig}: rig OK ({len(findings)} warnings)")
-    return 1 if errors else 0
+    return 0
 
 
 def _still(args) -> int:

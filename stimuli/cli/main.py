@@ -33,6 +33,9 @@ examples:
   lipstim face --list                       the built-in faces (adult_female, adult_male, child)
   lipstim still --face child --phoneme AA -o aa.png
                                             one still of a pose
+  lipstim batch --example > design.toml     a commented design file: factors, degradations, audio
+  lipstim batch design.toml -o exp-out      render a whole experiment (resumable)
+  lipstim review set                        (re)write trial lists, review pages and validation
   lipstim doctor                            check OpenGL, ffmpeg, espeak-ng and packages
 
 Input is the VCV shorthand (a/b/a, aba, a/th/a; vowels a e i o u) or ARPAbet ("AA1 B AA1").
@@ -92,9 +95,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def command_parser(parser: argparse.ArgumentParser, name: str | None) -> argparse.ArgumentParser:
+    """The sub-parser of command ``name`` (the top-level parser for None)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and name in action.choices:
+            return action.choices[name]
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(join_signed_lists(sys.argv[1:] if argv is None else list(argv)))
+    args, extra = parser.parse_known_args(
+        join_signed_lists(sys.argv[1:] if argv is None else list(argv))
+    )
+    if extra:  # name the command whose options these are not, with its usage
+        command_parser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command is None:
         parser.print_help()
         return 2
