@@ -147,7 +147,8 @@ def continuum_figure(work: Path, out: Path) -> None:
     draw.text((4, 4), f"lipstim continuum b d --steps 7 --view mouth: the frame on screen at "
               f"the release ({tiles[0][4]:.2f} s, frame {tiles[0][2]})", fill="black",
               font=font(12))  # fmt: skip
-    for k, (stem, alpha, n, aperture, _, frame) in enumerate(tiles):
+    assert len({(t[2], t[4]) for t in tiles}) == 1, "the steps' releases differ"
+    for k, (stem, alpha, _, aperture, _, frame) in enumerate(tiles):
         sheet.paste(Image.fromarray(frame), (k * tw, title_h))
         x, y = k * tw + 3, title_h + th + 2
         draw.text((x, y), f"{stem.split('_')[-1]}  alpha {alpha:.2f}", fill="black", font=font(12))
