@@ -22,14 +22,20 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from stimuli.batch.params import PARAMS, SAFE_PART, Bad, Context, params
+from stimuli.batch.continua import check_step_keys, read_continuum
+from stimuli.batch.params import PARAMS, SAFE_PART, STEP_KEYS, Bad, Context, params
 from stimuli.batch.sources import NONE, chain_of, check_wav, read_chains
+from stimuli.batch.speech import PAIR_KEYS, SpeechReader, is_source, pair_name, where_of
 from stimuli.designs.stimulus import Settings
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
 
-SECTIONS = ("experiment", "factors", "settings", "degradations", "exclude", "naming", "outputs")
-SPEECH = ("consonant", "vowel", "text")  # design keys that build the input text
+SECTIONS = (
+    "experiment", "factors", "settings", "degradations", "continuum", "exclude", "naming",
+    "outputs",
+)  # fmt: skip
+# design keys that build the input text (the default id's head holds them)
+SPEECH = ("consonant", "vowel", "text", *PAIR_KEYS, *STEP_KEYS)
 PLACEHOLDER = re.compile(r"\{([^{}]*)\}")
 VIDEO_FORMATS = ("mp4",)  # every stimulus has its H.264 MP4; WebM is outputs.webm
 OUTPUTS = ("video", "webm", "frames", "audio", "trial_lists")
@@ -55,6 +61,7 @@ class StimulusSpec:
     settings: Settings
     degradation: tuple = ()  # the Specs applied to the rendered video, in order; () for none
     condition: str | None = None  # the degradation level's name (None when undegraded)
+    recipe: Any = None  # a continuum step, spoken token or McGurk pair (stimuli.batch.recipes)
 
     @property
     def stem(self) -> str:
@@ -119,9 +126,8 @@ def _defaults(ctx: Context, fields: set[str]) -> dict[str, Any]:
     return out
 
 
-def _default_id(factors: dict[str, list], fixed: dict[str, Any]) -> str:
+def _default_id(factors: dict[str, list], fixed: dict[str, Any], head: str) -> str:
     table = params()
-    head = "{text}" if "text" in factors or "text" in fixed else "{vcv}"
     parts = [head] + [
         table[k].part for k, levels in factors.items() if k not in SPEECH and len(levels) > 1
     ]
@@ -205,8 +211,8 @@ def _check_audio(table: DataTable, factors, fixed, switch: bool | None) -> bool:
     if switch is True and not given:
         raise table.error(
             "outputs.audio",
-            'audio = true needs a WAV file: write audio = "speech.wav" under [settings] '
-            "(or audio = [...] under [factors]); speech synthesis is not supported yet",
+            'audio = true needs audio: write audio = "speech.wav" (a WAV file) or audio = '
+            '"espeak" (speech synthesis) under [settings], or audio = [...] under [factors]',
         )
     if switch is False and given:
         raise table.error(
@@ -218,7 +224,7 @@ def _check_audio(table: DataTable, factors, fixed, switch: bool | None) -> bool:
                 raise table.error(
                     f"{where}.audio_offset_ms",
                     'offsets need audio: write audio = "speech.wav" under [settings] (a mono '
-                    "16-bit WAV, relative to the design file)",
+                    '16-bit WAV, relative to the design file) or audio = "espeak"',
                 )
     return given
 
@@ -229,6 +235,57 @@ def _levels(table: DataTable, where: str, key: str, value: Any, ctx: Context) ->
         return table_of[key].parse(value, ctx)
     except Bad as exc:
         raise table.error(where, str(exc)) from None
+
+
+def _check_tokens(table: DataTable, factors, fixed, continuum, reader) -> str:
+    """What each stimulus says must be given one way; returns the default id's head."""
+
+    def has(k):
+        return k in factors or k in fixed
+
+    if continuum is not None:
+        for k in ("consonant", "text", *PAIR_KEYS):
+            if has(k):
+                raise table.error(
+                    where_of(k, factors, fixed),
+                    f"a continuum design's tokens are [continuum] from and to; remove {k}",
+                )
+        if continuum.context is not None and has("vowel"):
+            raise table.error(
+                where_of("vowel", factors, fixed),
+                "[continuum] context sets the vowels; remove vowel or continuum.context",
+            )
+        return "{continuum}"
+    if reader.mcgurk:
+        return "{mcgurk}"
+    if has("text"):
+        for k in ("consonant", "vowel"):
+            if has(k):
+                raise table.error(k, "give either text or consonant (with vowel), not both")
+        return "{text}"
+    if not has("consonant"):
+        raise table.error(
+            "factors",
+            "the design needs a consonant factor (VCV tokens), a text factor, "
+            "visual_consonant and audio_consonant (McGurk pairs) or a [continuum] table",
+        )
+    return "{vcv}"
+
+
+def _text_of(values: Mapping[str, Any], settings_kwargs: dict, continuum, reader):
+    """(input text, recipe or None, extra placeholders) of one design row; a spoken token's
+    or McGurk pair's recipe is made later, once its id is known (for its errors)."""
+    if continuum is not None:
+        base = Settings(**{k: v for k, v in settings_kwargs.items() if k != "audio"})
+        recipe, name = continuum.recipe(values, base)
+        return recipe.label, recipe, {"continuum": name}
+    if reader.mcgurk:
+        name, label = pair_name(values)
+        return label, None, {"mcgurk": name}
+    if "text" in values:
+        return values["text"], None, {}
+    vowel = values.get("vowel", "a")
+    return f"{vowel}/{values['consonant']}/{vowel}", None, {}
 
 
 def load_design(path: str | Path) -> Design:
@@ -247,7 +304,8 @@ def load_design(path: str | Path) -> Design:
         if section not in SECTIONS:
             raise table.error(section, f"unknown section; allowed: {', '.join(SECTIONS)}")
     chains = read_chains(table, data.get("degradations"))
-    ctx = Context(path.resolve().parent, chains)
+    continuum = read_continuum(table, data.get("continuum"))
+    ctx = Context(path.resolve().parent, chains, continuum.steps if continuum else {})
     for section in ("experiment", "factors", "settings", "naming", "outputs"):
         if section in data and not isinstance(data[section], Mapping):
             raise table.error(section, "must be a table, e.g. [" + section + "]")
@@ -274,6 +332,8 @@ def load_design(path: str | Path) -> Design:
     for key, value in data.get("factors", {}).items():
         where = f"factors.{key}"
         check_key(where, key)
+        if key in STEP_KEYS and value == "all" and key in ctx.steps:
+            value = list(range(1, ctx.steps[key] + 1))  # every step of that axis
         if not isinstance(value, list) or not value:
             raise table.error(where, f"must be a non-empty list of levels, e.g. {key} = [...]")
         levels = [_levels(table, f"{where}[{i}]", key, v, ctx) for i, v in enumerate(value)]
@@ -287,15 +347,13 @@ def load_design(path: str | Path) -> Design:
         check_key(where, key)
         if key in factors:
             raise table.error(where, f"{key} is also a factor; keep it in one place")
+        if key in STEP_KEYS and value == "all":
+            raise table.error(where, f'a setting is one step; write {key} = "all" under [factors]')
         fixed[key] = _levels(table, where, key, value, ctx)
-    if "text" in factors or "text" in fixed:
-        for k in ("consonant", "vowel"):
-            if k in factors or k in fixed:
-                raise table.error(k, "give either text or consonant (with vowel), not both")
-    elif "consonant" not in factors and "consonant" not in fixed:
-        raise table.error(
-            "factors", "the design needs a consonant factor (VCV tokens) or a text factor"
-        )
+    reader = SpeechReader(table, factors, fixed)
+    head = _check_tokens(table, factors, fixed, continuum, reader)
+    check_step_keys(table, continuum, factors, fixed)
+    reader.check_keys(continuum is not None)
 
     exclusions = data.get("exclude", [])
     if not isinstance(exclusions, list):
@@ -325,7 +383,7 @@ def load_design(path: str | Path) -> Design:
     for key in naming:
         if key not in ("id", "folder"):
             raise table.error(f"naming.{key}", "unknown key; allowed: id, folder")
-    id_pattern = naming.get("id", _default_id(factors, fixed))
+    id_pattern = naming.get("id", _default_id(factors, fixed, head))
     folder_pattern = naming.get("folder", "")
     for key, pattern in (("naming.id", id_pattern), ("naming.folder", folder_pattern)):
         if not isinstance(pattern, str):
@@ -335,9 +393,6 @@ def load_design(path: str | Path) -> Design:
         raise table.error("outputs", "must be a table, e.g. [outputs]")
     video, overrides, audio_switch, trial_lists = _check_outputs(table, outputs)
     _check_audio(table, factors, fixed, audio_switch)
-    audio_where = {fixed.get("audio"): "settings.audio"} if "audio" in fixed else {}
-    for i, level in enumerate(factors.get("audio", [])):
-        audio_where[level] = f"factors.audio[{i}]"
 
     defaults = _defaults(ctx, fields)
     combos = [
@@ -350,7 +405,12 @@ def load_design(path: str | Path) -> Design:
     seen: dict[str, dict] = {}
     for index, levels in enumerate(kept, start=1):
         values = {**fixed, **levels}
-        tokens = _tokens({**defaults, **values}, index, len(kept))
+        settings_kwargs = {keys[k].field: v for k, v in values.items() if keys[k].field}
+        spoken = is_source(values.get("audio"))
+        if spoken:  # the speech is made by the recipe, not read from a file
+            del settings_kwargs["audio"]
+        text, recipe, extra = _text_of(values, settings_kwargs, continuum, reader)
+        tokens = _tokens({**defaults, **values}, index, len(kept)) | extra
         sid = _fill(table, "naming.id", id_pattern, tokens)
         if not SAFE_PART.match(sid) or sid in RESERVED_IDS or len(sid) > 120:
             raise table.error(
@@ -379,24 +439,22 @@ def load_design(path: str | Path) -> Design:
                 + " to the pattern",
             )
         seen[sid] = levels
-        if "text" in values:
-            text = values["text"]
-        else:
-            vowel = values.get("vowel", "a")
-            text = f"{vowel}/{values['consonant']}/{vowel}"
-        settings_kwargs = {keys[k].field: v for k, v in values.items() if keys[k].field}
-        if "audio" in values and "{" in values["audio"]:  # a pattern: this stimulus's file
-            where = audio_where[values["audio"]]
+        if not spoken and "{" in values.get("audio", ""):  # a pattern: this stimulus's file
+            where = where_of("audio", factors, fixed, values["audio"])
             wav = _fill(table, where, values["audio"], tokens)
             try:
                 settings_kwargs["audio"] = check_wav(wav, ctx.base_dir)
             except LipstimError as exc:
                 raise table.error(where, f"for {sid}: {exc}") from None
         settings = Settings(**{**settings_kwargs, **overrides})
+        if spoken and reader.mcgurk:
+            recipe = reader.pair(values, settings, sid)
+        elif spoken:
+            recipe = reader.spoken(text, values, settings, sid)
         level = values.get("degradation")
         chain = chain_of(level, chains)
         condition = level if chain else None
-        stimuli.append(StimulusSpec(sid, folder, text, levels, settings, chain, condition))
+        stimuli.append(StimulusSpec(sid, folder, text, levels, settings, chain, condition, recipe))
     if overrides.get("frames") and all(s.degradation for s in stimuli):
         raise table.error(
             "outputs.frames",

@@ -3,8 +3,11 @@
 :data:`PARAMS` is the one table from a design key (a factor, or a fixed setting) to a
 :class:`~stimuli.designs.stimulus.Settings` field.  To support a new setting in design files,
 add one :class:`Param` row here.  Keys with no field build the input text (consonant, vowel,
-text) or, for ``degradation``, the chain applied to the rendered video afterwards
-(:mod:`stimuli.batch.sources`).  A key whose field this version's ``Settings`` lacks is
+text), choose a continuum step (``step``, ``sweep_step``, ``sweep2_step``:
+:mod:`stimuli.batch.continua`), a McGurk pair and its speech (``visual_consonant``,
+``audio_consonant``, ``align``, ``visual_timing``, ``voice``, ``recordings``:
+:mod:`stimuli.batch.speech`) or, for ``degradation``, the chain applied to the rendered video
+afterwards (:mod:`stimuli.batch.sources`).  A key whose field this version's ``Settings`` lacks is
 accepted by the schema and refused, when used, with "not supported by this version".
 """
 
@@ -46,6 +49,7 @@ class Context:
 
     base_dir: Path
     degradations: dict = field(default_factory=dict)  # name -> tuple of Specs
+    steps: dict = field(default_factory=dict)  # step key -> the continuum axis's step count
 
 
 @dataclass(frozen=True)
@@ -179,6 +183,56 @@ def _audio(value, ctx):
     return parse_audio(_string(value), ctx.base_dir)
 
 
+def _step_of(key: str) -> Callable[[Any, Context], int]:
+    """The parser of a continuum step key (``step``, ``sweep_step``, ``sweep2_step``): a
+    whole number 1..N, N being that axis's count in ``[continuum] steps``."""
+
+    def parse(value, ctx):
+        if key not in ctx.steps:
+            have = ", ".join(ctx.steps)
+            raise Bad(
+                f"{key} is a step of a continuum axis that this design does not have "
+                + (f"(its step keys: {have})" if have else "(it has no [continuum] table)")
+            )
+        n = ctx.steps[key]
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= n:
+            raise Bad(f"must be a step number 1..{n} (the continuum's steps), got {value!r}")
+        return value
+
+    return parse
+
+
+def _voice(value, ctx):
+    text = _string(value)
+    if not SAFE_PART.match(text.replace("/", "-")):
+        raise Bad(f"{text!r} is not a voice name such as en-us or mb-us1")
+    return text
+
+
+def _recordings(value, ctx):
+    text = _string(value)
+    path = Path(text)
+    path = path if path.is_absolute() else ctx.base_dir / path
+    if not path.is_dir():
+        raise Bad(
+            f"recordings folder {str(path)!r} does not exist (relative paths start at the "
+            "design file's folder; it holds TOKEN.wav and TOKEN.TextGrid, e.g. aba.wav)"
+        )
+    return str(path.resolve())
+
+
+def _align(value, ctx):
+    from stimuli.designs.speech_audio import ANCHORS
+
+    return _choice(value, list(ANCHORS), "McGurk anchor")
+
+
+def _visual_timing(value, ctx):
+    from stimuli.designs.mcgurk import VISUAL_TIMINGS
+
+    return _choice(value, list(VISUAL_TIMINGS), "visual timing")
+
+
 def _degradation(value, ctx):
     from stimuli.batch.sources import parse_degradation
 
@@ -245,7 +299,17 @@ PARAMS: tuple[Param, ...] = (
     Param("crf", "crf", _crf, str, "crf{crf}"),
     Param("preset", "preset", _preset, str, "{preset}"),
     Param("webm_crf", "webm_crf", _webm_crf, str, "vp9crf{webm_crf}"),
+    Param("step", None, _step_of("step"), str, "s{step}"),
+    Param("sweep_step", None, _step_of("sweep_step"), str, "w{sweep_step}"),
+    Param("sweep2_step", None, _step_of("sweep2_step"), str, "x{sweep2_step}"),
+    Param("visual_consonant", None, _consonant, str, "V{visual_consonant}"),
+    Param("audio_consonant", None, _consonant, str, "A{audio_consonant}"),
+    Param("align", None, _align, str, "{align}"),
+    Param("visual_timing", None, _visual_timing, str, "vt-{visual_timing}"),
+    Param("voice", None, _voice, str, "{voice}"),
+    Param("recordings", None, _recordings, lambda p: Path(p).name, "{recordings}"),
 )
+STEP_KEYS = ("step", "sweep_step", "sweep2_step")  # one per continuum axis, in axis order
 
 
 def params() -> dict[str, Param]:

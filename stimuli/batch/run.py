@@ -226,10 +226,18 @@ def run_batch(
 
 
 def _inputs(spec: StimulusSpec, digests: dict) -> dict:
-    """The report's record of a stimulus's input files (face, and audio with its sha256)."""
+    """The report's record of a stimulus's inputs (face, audio with its sha256, and a
+    recipe's record: its speech source, continuum step or McGurk pair, and files)."""
     out = {"inputs": {"face": {"name": spec.settings.face, "sha256": digests["face"]}}}
     if digests.get("audio") is not None:
         out["inputs"]["audio"] = {"path": str(spec.settings.audio), "sha256": digests["audio"]}
+    if spec.recipe is not None:
+        record = spec.recipe.record()
+        if spec.recipe.kind == "continuum":  # the plan's axes are in every step's sidecar
+            record = {k: v for k, v in record.items() if k != "axes"}
+        out["inputs"]["made_as"] = record
+        if digests.get("files"):
+            out["inputs"]["files"] = digests["files"]
     return out
 
 

@@ -15,8 +15,10 @@ spec is checked against ``stimuli/designs/data/degradations.toml``
 
 **Audio.**  ``audio = "aba.wav"`` is a mono 16-bit PCM WAV file, relative to the design
 file's folder (or absolute: it is an input, and may be anywhere readable).  It may hold
-naming placeholders (``"wav/{vcv}.wav"``), filled per stimulus.  Speech synthesis
-(``"espeak"``) is refused with a message saying so.
+naming placeholders (``"wav/{vcv}.wav"``), filled per stimulus.  It may instead name a
+speech source, ``"espeak"``, ``"mbrola"`` or ``"recording"``
+(:data:`stimuli.designs.speech_audio.SOURCES`): each token is then timed by its own speech
+(:mod:`stimuli.batch.speech`).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from visemes.errors import LipstimError
 
 NONE = "none"
 SECTION = "degradations"
-SYNTHESIS = ("espeak", "espeak-ng", "mbrola", "tts", "synthesis", "synth")
+SYNTHESIS = ("espeak-ng", "tts", "synthesis", "synth", "speech")  # near-misses of a source
 
 
 # --- degradations ------------------------------------------------------------------------------
@@ -135,17 +137,24 @@ def degradations_table_sha256() -> str:
 
 
 def parse_audio(text: str, base_dir: Path) -> str:
-    """An ``audio`` value: a WAV path (checked, made absolute), or a pattern with
-    placeholders (checked per stimulus by :func:`check_wav`).  Raises ``Bad``."""
-    if text.lower() in SYNTHESIS or text.lower().startswith(("espeak", "mbrola")):
-        raise Bad(
-            f"audio = {text!r} is not supported yet (speech synthesis with espeak-ng/MBROLA is "
-            'being added); give a mono 16-bit WAV file instead, e.g. audio = "aba.wav"'
-        )
+    """An ``audio`` value: a speech source's name (``espeak``, ``mbrola``, ``recording``),
+    a WAV path (checked, made absolute), or a pattern with placeholders (checked per stimulus
+    by :func:`check_wav`).  Raises ``Bad``."""
+    from stimuli.designs.speech_audio import SOURCES
+
+    if text in SOURCES:
+        return text
+    sources = ", ".join(f'"{s}"' for s in SOURCES)
+    if (
+        text.lower() in SYNTHESIS
+        or text.lower() in SOURCES
+        or text.lower().startswith(("espeak", "mbrola"))
+    ):
+        raise Bad(f"{text!r} is not a speech source; write one of {sources}, or a .wav file")
     if not text.lower().endswith(".wav"):
         raise Bad(
-            f"{text!r} is not a .wav file; give a mono 16-bit PCM WAV (relative paths start "
-            "at the design file's folder)"
+            f"{text!r} is not a .wav file nor a speech source ({sources}); give a mono 16-bit "
+            "PCM WAV (relative paths start at the design file's folder)"
         )
     if "{" in text:
         return text

@@ -10,9 +10,13 @@ its files and the worker renders nothing.
 Each stimulus's **input hash** covers everything its files depend on: its stem, input text,
 every ``Settings`` field but the OpenGL platform, the face table's sha256, the audio file's
 sha256, the software versions and, for a degraded version, its chain (every spec as
-checked), its level name, the degradations table's sha256 and its source's stem.  Keys are
-added only where used, so an undegraded, silent stimulus hashes as it did before these
-existed.
+checked), its level name, the degradations table's sha256 and its source's stem.  A
+continuum step, spoken token or McGurk pair adds its recipe's record
+(:mod:`stimuli.batch.recipes`: the continuum's endpoints, spacing and every axis's alphas,
+the step; the speech source, voice, espeak-ng version and landmarks table's sha256; the
+pair, offset and alignment) and the sha256 of the files it reads (a recording's WAV and
+TextGrid).  Keys are added only where used, so an undegraded, silent stimulus hashes as it
+did before these existed.
 """
 
 from __future__ import annotations
@@ -35,8 +39,9 @@ def input_hash(
 ) -> str:
     """sha256 of everything that determines a stimulus's files.
 
-    ``digests`` holds the sha256 of the face table (``face``) and of the audio WAV
-    (``audio``, None without audio); ``source_stem`` is the stem of the undegraded stimulus a
+    ``digests`` holds the sha256 of the face table (``face``), of the audio WAV (``audio``,
+    None without audio) and of the recipe's input files (``files``, path -> sha256);
+    ``source_stem`` is the stem of the undegraded stimulus a
     degraded one is derived from (None if the design does not keep it).  The OpenGL platform
     choice (``gl``) is left out: it changes how, not what, is drawn (the default
     anti-aliasing is byte-identical on EGL and OSMesa).
@@ -53,6 +58,10 @@ def input_hash(
     }
     if digests.get("audio") is not None:
         payload["audio_sha256"] = digests["audio"]
+    if spec.recipe is not None:
+        payload["recipe"] = spec.recipe.record()
+        if digests.get("files"):
+            payload["recipe_files_sha256"] = digests["files"]
     if spec.degradation:
         payload["degradation"] = {
             "chain": [str(s) for s in spec.degradation],
@@ -77,7 +86,8 @@ def groups(design: Design) -> list[Group]:
     found: dict[str, list[int]] = {}
     for i, spec in enumerate(design.stimuli):
         settings = dataclasses.asdict(spec.settings)
-        key = json.dumps([spec.text, settings], sort_keys=True, default=list)
+        recipe = spec.recipe.record() if spec.recipe is not None else None
+        key = json.dumps([spec.text, settings, recipe], sort_keys=True, default=list)
         found.setdefault(key, []).append(i)
     out = []
     for members in found.values():
@@ -91,7 +101,8 @@ def groups(design: Design) -> list[Group]:
 
 
 def input_digests(design: Design) -> list[dict]:
-    """Per stimulus, the sha256 of its face table and audio file (each file read once)."""
+    """Per stimulus, the sha256 of its face table, audio file and recipe's input files (each
+    file read once)."""
     cache: dict[tuple[str, str], str] = {}
 
     def digest(kind: str, path: str) -> str:
@@ -103,9 +114,10 @@ def input_digests(design: Design) -> list[dict]:
     for spec in design.stimuli:
         s = spec.settings
         audio = str(s.audio) if s.audio is not None else None
-        out.append(
-            {"face": digest("face", s.face), "audio": digest("audio", audio) if audio else None}
-        )
+        row = {"face": digest("face", s.face), "audio": digest("audio", audio) if audio else None}
+        if spec.recipe is not None:
+            row["files"] = {p: digest("file", p) for p in spec.recipe.input_files()}
+        out.append(row)
     return out
 
 
@@ -177,6 +189,7 @@ def make_tasks(
             source_stem=source.stem if source is not None else None,
             source_files=files,
             staging=staging,
+            recipe=first.recipe,
         )
         tasks.append((task, make))
     return tasks

@@ -55,6 +55,7 @@ class Task:
     source_stem: str | None = None  # the design's undegraded stimulus of this group, if any
     source_files: dict | None = None  # its finished files (mp4, sidecar, tracks, TextGrid)
     staging: str | None = None  # scratch folder root (None: the system's temporary folder)
+    recipe: object = None  # a continuum step, spoken token or McGurk pair (batch.recipes)
 
 
 NOT_KEPT = "not kept (the design has no undegraded level of this stimulus)"
@@ -138,6 +139,19 @@ def _check_inputs(task: Task, worker: dict, state: dict) -> None:
                     "client's; give every worker the same WAV file at the same path"
                 )
             state["checked"].add(key)
+    for path, digest in (task.digests.get("files") or {}).items():
+        key = ("file", path, digest)
+        if key not in state.setdefault("checked", set()):
+            from stimuli.batch.sources import file_sha256
+
+            if not Path(path).is_file() or file_sha256(path) != digest:
+                raise LipstimError(
+                    f"{path} on worker {worker['host']} is missing or differs from the "
+                    "client's; give every worker the same recordings at the same path"
+                )
+            state["checked"].add(key)
+    if task.recipe is not None:
+        task.recipe.check(worker["host"])
 
 
 def _face(task: Task, worker: dict, state: dict):
@@ -155,16 +169,18 @@ def _face(task: Task, worker: dict, state: dict):
     return faces[key]
 
 
-def placed_audio(settings: Settings, sidecar: dict):
+def placed_audio(settings: Settings, sidecar: dict, audio=None):
     """The stimulus's audio placed on its timeline again, ``(int16 samples, rate)``, exactly as
     :func:`~stimuli.designs.stimulus.render_stimulus` placed it (checked against its sidecar),
-    or None without audio.  A degraded version gets the same audio."""
-    if settings.audio is None:
-        return None
+    or None without audio.  A degraded version gets the same audio.  ``audio`` is the
+    :class:`~stimuli.encode.audio.Audio` before placement (a recipe's speech); without it,
+    ``settings.audio``'s WAV."""
     from stimuli.encode.audio import place_audio, read_wav
 
+    if audio is None and settings.audio is None:
+        return None
     samples, record = place_audio(
-        read_wav(settings.audio),
+        audio if audio is not None else read_wav(settings.audio),
         sidecar["frame_count"],
         Fraction(sidecar["fps"]),
         settings.audio_offset_ms,
@@ -200,17 +216,24 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
         for name, data in task.source_files.items():
             (source.parent / name).write_bytes(data)
         how = "finished"
+        needs_audio = any(m.degradation for m in task.members)
+        speech = task.recipe.audio(s) if task.recipe is not None and needs_audio else None
     else:
         source = root / f"{task.source_stem}.mp4" if task.source_stem else None
         source = source or tmp / "not-kept" / f"{task.id}.mp4"
-        render_stimulus(task.text, source, s, face=_face(task, worker, state))
+        face = _face(task, worker, state)
+        if task.recipe is not None:  # a continuum step, spoken token or McGurk pair
+            speech = task.recipe.render(source, s, face)
+        else:
+            render_stimulus(task.text, source, s, face=face)
+            speech = None
         how = "rendered"
     sidecar_path = source.with_suffix(".json")
     for m in task.members:
         if not m.degradation:
             results[m.id] = {"ok": True, "files": _collect(sidecar_path)}
             results[m.id]["seconds"] = round(time.perf_counter() - start, 3)
-    audio = placed_audio(s, json.loads(sidecar_path.read_bytes()))
+    audio = placed_audio(s, json.loads(sidecar_path.read_bytes()), speech)
     for m in task.members:
         if not m.degradation:
             continue

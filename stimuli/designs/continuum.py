@@ -390,6 +390,31 @@ def _input_label(plan: Continuum, step: Step) -> str:
 
 
 # --- rendering ------------------------------------------------------------------------------
+def render_step(
+    plan: Continuum,
+    step: Step,
+    out: str | Path,
+    settings: Settings,
+    face,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
+    """Render one planned step to ``out`` (``.mp4``, with its sidecar, tracks and TextGrid)
+    and annotate its sidecar with the ``continuum`` and ``design`` records; returns the
+    sidecar.  ``settings`` must make the plan's tracks (its fps); the rest (view, size,
+    audio ...) is this stimulus's own (``lipstim batch`` renders each step with the
+    settings of its design row)."""
+    out = Path(out)
+    sidecar = render_stimulus(
+        step_tracks(plan, step), out, settings, face=face, progress=progress,
+        input_label=_input_label(plan, step),
+    )  # fmt: skip
+    lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
+    sidecar["continuum"] = step_record(plan, step, face, lead_in_s)
+    sidecar["design"] = design_record(plan, step)
+    write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+    return sidecar
+
+
 def render_continuum(
     plan: Continuum, on_frame: Callable[[str, int, int], None] | None = None
 ) -> list[Path]:
@@ -406,16 +431,9 @@ def render_continuum(
             if on_frame:
                 on_frame(name, done, total)
 
-        sidecar = render_stimulus(
-            step_tracks(plan, step), step.out, s, face=face, progress=progress,
-            input_label=_input_label(plan, step),
-        )  # fmt: skip
-        lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
-        record = step_record(plan, step, face, lead_in_s)
-        sidecar["continuum"] = record
-        sidecar["design"] = design_record(plan, step)
+        sidecar = render_step(plan, step, step.out, s, face=face, progress=progress)
+        record = sidecar["continuum"]
         path = step.out.with_suffix(".json")
-        write_atomic(path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
         paths.append(path)
         summary.append(
             {

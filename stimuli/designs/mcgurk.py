@@ -266,20 +266,26 @@ def _visual_timing(speech, visual_timing: str) -> dict:
     return out
 
 
-def render_mcgurk(
-    pairs: Sequence[Pair],
-    settings: Settings,
-    source: AudioSource,
-    visual_timing: str = "source",
-    on_frame: Callable[[str, int, int], None] | None = None,
-) -> list[Path]:
-    """Render every pair; returns the sidecar paths in order.
+@dataclass(frozen=True)
+class Prepared:
+    """What rendering a list of pairs needs, made before the first render: each token's
+    speech (by token), each visual token's tracks and timing record, and each pair's
+    :class:`Placement` (in pair order)."""
 
-    All speech is made (or read) and every placement checked before the first render, so a
-    missing recording or an offset that would cut speech fails at once."""
+    speech: dict
+    tracks: dict
+    timing: dict
+    placements: list
+    visual_timing: str
+
+
+def prepare_mcgurk(
+    pairs: Sequence[Pair], settings: Settings, source: AudioSource, visual_timing: str = "source"
+) -> Prepared:
+    """Make (or read) all the speech, the visual tracks and every placement; an unknown
+    ``visual_timing``, a missing recording or an offset that would cut speech is an error
+    here, before anything renders."""
     from coarticulation.blending import make_tracks
-    from stimuli.designs.sidecar import update_sidecar
-    from stimuli.face.face import load_face
     from visemes.parse import segments_from_input
 
     if visual_timing not in VISUAL_TIMINGS:
@@ -299,7 +305,32 @@ def render_mcgurk(
             tracks[p.visual] = make_tracks(segments, fps=settings.fps, method=settings.method)
             timing[p.visual] = _visual_timing(speech[p.visual], visual_timing)
     placements = [_place(p, tracks[p.visual], settings, speech[p.audio]) for p in pairs]
-    face = load_face(settings.face)
+    return Prepared(speech, tracks, timing, placements, visual_timing)
+
+
+def render_mcgurk(
+    pairs: Sequence[Pair],
+    settings: Settings,
+    source: AudioSource,
+    visual_timing: str = "source",
+    on_frame: Callable[[str, int, int], None] | None = None,
+    prepared: Prepared | None = None,
+    face=None,
+) -> list[Path]:
+    """Render every pair; returns the sidecar paths in order.
+
+    All speech is made (or read) and every placement checked before the first render
+    (:func:`prepare_mcgurk`; pass ``prepared`` to reuse one), so a missing recording or an
+    offset that would cut speech fails at once.  ``face``: an already loaded face."""
+    from stimuli.designs.sidecar import update_sidecar
+    from stimuli.face.face import load_face
+
+    if prepared is None:
+        prepared = prepare_mcgurk(pairs, settings, source, visual_timing)
+    visual_timing = prepared.visual_timing
+    speech, tracks, timing = prepared.speech, prepared.tracks, prepared.timing
+    placements = prepared.placements
+    face = face or load_face(settings.face)
     paths = []
     for p, place in zip(pairs, placements, strict=True):
         s = replace(settings, audio=place.audio, audio_offset_ms=p.offset_ms)
