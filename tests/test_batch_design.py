@@ -326,9 +326,9 @@ trial_lists = { lists = 2, seed = 3 }
             ["block=1", "outside 2..4096"],
         ),
         (
-            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "espeak"',
+            '[factors]\nconsonant = ["b"]\n[settings]\naudio = "espeak-ng"',
             "settings.audio",
-            ["'espeak' is not supported yet", "WAV"],
+            ["'espeak-ng' is not a speech source", '"espeak", "mbrola", "recording"', ".wav"],
         ),
         (
             '[factors]\nconsonant = ["b"]\n[settings]\naudio = "none.wav"',
@@ -353,7 +353,7 @@ trial_lists = { lists = 2, seed = 3 }
         (
             '[factors]\nconsonant = ["b"]\n[outputs]\naudio = true',
             "outputs.audio",
-            ["needs a WAV file"],
+            ["needs audio", 'audio = "speech.wav"', 'audio = "espeak"'],
         ),
         (
             '[factors]\nconsonant = ["b"]\n[settings]\naudio = "aba.wav"\n[outputs]\naudio = false',

@@ -26,6 +26,7 @@ Its id starts with the step's name (``aba-ada_s2``, the placeholder ``{continuum
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -107,8 +108,9 @@ def read_continuum(table: DataTable, section: Any) -> ContinuumDesign | None:
     def checked(key, func, *args):
         try:
             return func(*args)
-        except LipstimError as exc:
-            raise table.error(f"{SECTION}.{key}", str(exc)) from None
+        except LipstimError as exc:  # the library's messages name the command's options
+            message = re.sub(r"--(sweep|steps|context|spacing) ", "", str(exc))
+            raise table.error(f"{SECTION}.{key}", message) from None
 
     def text(key, required=False):
         value = section.get(key)

@@ -23,7 +23,8 @@ error giving the ``lead_in_ms`` (or ``lead_out_ms``) that makes room.  Its id st
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 from stimuli.batch.recipes import McGurk, Speech, Spoken, engine_record
@@ -89,7 +90,8 @@ class SpeechReader:
             if len(speech) != len(audio_levels):
                 raise t.error(
                     where_of("audio", self.factors, self.fixed),
-                    'a McGurk pair needs speech with its timing: audio = "espeak", "mbrola" '
+                    ("" if self.has("audio") else "missing: ")
+                    + 'a McGurk pair needs speech with its timing: audio = "espeak", "mbrola" '
                     'or "recording" (a WAV file has no phoneme times to align)',
                 )
         else:
@@ -141,13 +143,13 @@ class SpeechReader:
             self.sources[key] = Speech(source, used, recordings, tuple(sorted(engine.items())))
         return self.sources[key]
 
-    def _try(self, where: str, sid: str, func, *args):
+    def _try(self, where: str, sid: str | None, func, *args):
         try:
             return func(*args)
         except LipstimError as exc:  # the library names command-line options; these are keys
             text = str(exc).replace("--lead-in-ms ", "lead_in_ms = ")
             text = text.replace("--lead-out-ms ", "lead_out_ms = ")
-            raise self.table.error(where, f"for {sid}: {text}") from None
+            raise self.table.error(where, f"for {sid}: {text}" if sid else text) from None
 
     def spoken(self, text: str, values: Mapping, settings, sid: str) -> Spoken:
         """The row's :class:`~stimuli.batch.recipes.Spoken`; its speech is made (or read)
@@ -188,7 +190,8 @@ class SpeechReader:
             if not self.has("audio_offset_ms"):
                 where = where_of("audio", self.factors, self.fixed, values["audio"])
             source = speech.audio_source()
-            prepared = self._try(where, sid, prepare_mcgurk, [pair], settings, source, timing)
+            named = replace(pair, out=Path(f"{sid}.mp4"))  # its errors start with the id
+            prepared = self._try(where, None, prepare_mcgurk, [named], settings, source, timing)
             self.made[key] = prepared.placements[0].record()
         return recipe
 
