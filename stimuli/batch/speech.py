@@ -51,6 +51,21 @@ def where_of(key: str, factors: Mapping, fixed: Mapping, value: Any = None) -> s
     return f"settings.{key}"
 
 
+class _Remembered:
+    """An :class:`~stimuli.designs.speech_audio.AudioSource` that makes each token's speech
+    once (per rate): checking a design's placements needs the same few tokens again and
+    again."""
+
+    def __init__(self, source):
+        self.source, self.made = source, {}
+        self.name = source.name
+
+    def speech(self, token: str, rate: float = 1.0):
+        if (token, rate) not in self.made:
+            self.made[token, rate] = self.source.speech(token, rate=rate)
+        return self.made[token, rate]
+
+
 @dataclass
 class SpeechReader:
     """Checks a design's speech and McGurk keys and makes each row's recipe, caching what
@@ -61,6 +76,7 @@ class SpeechReader:
     fixed: dict
     sources: dict = field(default_factory=dict)
     made: dict = field(default_factory=dict)
+    remembered: dict = field(default_factory=dict)  # Speech -> _Remembered source
 
     def has(self, key: str) -> bool:
         return key in self.factors or key in self.fixed
@@ -143,6 +159,11 @@ class SpeechReader:
             self.sources[key] = Speech(source, used, recordings, tuple(sorted(engine.items())))
         return self.sources[key]
 
+    def source(self, speech: Speech) -> _Remembered:
+        if speech not in self.remembered:
+            self.remembered[speech] = _Remembered(speech.audio_source())
+        return self.remembered[speech]
+
     def _try(self, where: str, sid: str | None, func, *args):
         try:
             return func(*args)
@@ -163,9 +184,7 @@ class SpeechReader:
                     where_of("rate", self.factors, self.fixed, values.get("rate")),
                     f"for {sid}: a recording keeps its own timing; remove rate (or set it to 1)",
                 )
-            self.made[key] = self._try(
-                where, sid, speech.audio_source().speech, text, settings.rate
-            )
+            self.made[key] = self._try(where, sid, self.source(speech).speech, text, settings.rate)
         return Spoken(text, speech)
 
     def pair(self, values: Mapping, settings, sid: str) -> McGurk:
@@ -189,8 +208,8 @@ class SpeechReader:
         if key not in self.made:
             if not self.has("audio_offset_ms"):
                 where = where_of("audio", self.factors, self.fixed, values["audio"])
-            source = speech.audio_source()
             named = replace(pair, out=Path(f"{sid}.mp4"))  # its errors start with the id
+            source = self.source(speech)
             prepared = self._try(where, None, prepare_mcgurk, [named], settings, source, timing)
             self.made[key] = prepared.placements[0].record()
         return recipe

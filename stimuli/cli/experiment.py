@@ -18,8 +18,9 @@ def add_parsers(sub, common) -> dict:
         "skipped, so an interrupted run resumes; a failing stimulus does not stop the others. "
         "Ends with a summary and DIR/batch-report.json; exit status 1 if any stimulus failed.  "
         "A design may cross any factors, including degradation levels (each stimulus is "
-        "rendered once and degraded per level) and audio-video offsets of your WAV files, "
-        "and write WebM, frames in every format, audio and trial lists.",
+        "rendered once and degraded per level), audio-video offsets of your WAV files or of "
+        "synthesised speech (espeak-ng, MBROLA, recordings), continuum steps and McGurk "
+        "pairs, and write WebM, frames in every format, audio and trial lists.",
         epilog="examples:\n"
         "  lipstim batch --example > design.toml      a commented example design\n"
         "  lipstim batch design.toml --dry-run         list the stimuli and their ids\n"
@@ -33,6 +34,13 @@ def add_parsers(sub, common) -> dict:
         '  [degradations]  blur3 = ["blur:sigma=3"]\n'
         '  [settings]  audio = "wav/{vcv}.wav"   lead_in_ms = 300\n'
         '  [outputs]  webm = true   frames = "png16"   trial_lists = { lists = 4 }\n'
+        "a continuum, every step of /aba/ to /ada/ from the front and in profile:\n"
+        '  [continuum]  from = "b"   to = "d"   steps = 7   spacing = "linear"\n'
+        '  [factors]  step = "all"   view = ["front", "profile"]\n'
+        "McGurk pairs with espeak-ng speech at three offsets:\n"
+        '  [factors]  visual_consonant = ["b", "g"]   audio_consonant = ["b"]\n'
+        "             audio_offset_ms = [-100, 0, 100]\n"
+        '  [settings]  audio = "espeak"\n'
         "see docs/batch.md",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
