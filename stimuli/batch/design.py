@@ -7,6 +7,12 @@ always gives the same ids.  Nothing in a design is executed: values are checked 
 table :data:`stimuli.batch.params.PARAMS`, which is also the one place that maps a design key
 to a :class:`~stimuli.designs.stimulus.Settings` field.
 
+A row says a VCV token (``consonant``, ``vowel``) or any input (``text``), or is a continuum
+step (a ``[continuum]`` table and its ``step`` keys: :mod:`stimuli.batch.continua`) or a
+McGurk pair (``visual_consonant``, ``audio_consonant``: :mod:`stimuli.batch.speech`).  A
+speech source as ``audio`` (``espeak``, ``mbrola``, ``recording``) times each token by its
+own speech.  Those rows carry a recipe (:mod:`stimuli.batch.recipes`) that the worker renders.
+
 See ``stimuli/batch/data/example.toml`` (``lipstim batch --example``) and ``docs/batch.md``.
 """
 

@@ -5,7 +5,9 @@ one render and every stimulus made from it: the rendered stimulus itself (when t
 it, the ``none`` degradation level) and each degraded version
 (:func:`stimuli.designs.degrade_video.degrade_video` on the rendered video, with the same
 audio placed again).  So a stimulus is rendered once however many degradations it gets; when
-it was finished before, the client sends its files and nothing is rendered.  The worker works
+it was finished before, the client sends its files and nothing is rendered.  A continuum
+step, spoken token or McGurk pair is rendered by its recipe (:mod:`stimuli.batch.recipes`),
+whose speech is placed again for each degraded version.  The worker works
 in a private scratch folder, reads every file back and deletes the folder: the files travel
 to the process that holds the output folder's lock, which alone writes them (atomically) into
 place.  So workers need no disk shared with the client, and a local run and a Dask run
@@ -150,8 +152,11 @@ def _check_inputs(task: Task, worker: dict, state: dict) -> None:
                     "client's; give every worker the same recordings at the same path"
                 )
             state["checked"].add(key)
-    if task.recipe is not None:
-        task.recipe.check(worker["host"])
+    if task.recipe is not None:  # its speech engine is the client's (checked once per source)
+        key = ("recipe", task.recipe.kind, getattr(task.recipe, "speech", None))
+        if key not in state.setdefault("checked", set()):
+            task.recipe.check(worker["host"])
+            state["checked"].add(key)
 
 
 def _face(task: Task, worker: dict, state: dict):
