@@ -153,6 +153,16 @@ def test_an_espeak_design_makes_spoken_tokens_and_hashes_the_engine(tmp_path):
     assert voiced == base  # the default voice, written out, is the same input
     other = hashes(write(tmp_path, SPOKEN + 'voice = "en-gb-x-rp"\n', "c.toml"))
     assert all(other[k] != base[k] for k in base)
+    # another espeak-ng version is another input: the same stimulus hashes differently
+    from dataclasses import replace
+
+    from stimuli.batch.tasks import input_hash
+
+    digests = {"face": "f", "audio": None}
+    older = replace(s.recipe, speech=replace(s.recipe.speech, engine=(("espeak_version", "1.50"),)))
+    assert input_hash(s, digests, VERSIONS) != input_hash(
+        replace(s, recipe=older), digests, VERSIONS
+    )
 
 
 @needs_espeak
