@@ -162,40 +162,100 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     return sorted(loops, key=len, reverse=True)
 
 
+def _closest_distance(q, a, b, c) -> np.ndarray:
+    """Distance from q to triangle a-b-c for every broadcast pair of their leading axes
+    (last axis: xyz, mm); exact, Ericson's closest-point regions."""
+    ab, ac, ap = b - a, c - a, q - a
+    d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
+    bp = q - b
+    d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
+    cp = q - c
+    d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = 1.0 / (va + vb + vc)
+        v = vb * denom
+        w = vc * denom
+        closest = a + ab * v[..., None] + ac * w[..., None]  # interior
+        t_ab = np.clip(d1 / (d1 - d3), 0, 1)
+        t_ac = np.clip(d2 / (d2 - d6), 0, 1)
+        t_bc = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
+    edge_ab = a + ab * t_ab[..., None]
+    edge_ac = a + ac * t_ac[..., None]
+    edge_bc = b + (c - b) * t_bc[..., None]
+    cand = [closest, edge_ab, edge_ac, edge_bc, a + 0 * q, b + 0 * q, c + 0 * q]
+    inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+    dist = [np.where(inside, np.linalg.norm(q - closest, axis=-1), np.inf)]
+    dist += [np.linalg.norm(q - e, axis=-1) for e in cand[1:]]
+    return np.min(np.stack(dist, 0), axis=0)
+
+
 def point_triangle_distance(
     points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
 ) -> np.ndarray:
-    """(M,) distance from each point to the nearest triangle of the mesh (brute force over the
-    triangles whose bounding box lies within reach; exact, Ericson's closest-point regions)."""
+    """(M,) distance from each point to the nearest triangle of the mesh, mm (brute force over
+    every point-triangle pair; exact, Ericson's closest-point regions)."""
     p = np.asarray(points, dtype=np.float64)
     tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
     out = np.full(len(p), np.inf)
+    a, b, c = tri[None, :, 0], tri[None, :, 1], tri[None, :, 2]
     for k in range(0, len(p), 64):
         q = p[k : k + 64][:, None, :]  # (m, 1, 3)
-        a, b, c = tri[None, :, 0], tri[None, :, 1], tri[None, :, 2]
-        ab, ac, ap = b - a, c - a, q - a
-        d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
-        bp = q - b
-        d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
-        cp = q - c
-        d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
-        va = d3 * d6 - d5 * d4
-        vb = d5 * d2 - d1 * d6
-        vc = d1 * d4 - d3 * d2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            denom = 1.0 / (va + vb + vc)
-            v = vb * denom
-            w = vc * denom
-            closest = a + ab * v[..., None] + ac * w[..., None]  # interior
-            t_ab = np.clip(d1 / (d1 - d3), 0, 1)
-            t_ac = np.clip(d2 / (d2 - d6), 0, 1)
-            t_bc = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
-        edge_ab = a + ab * t_ab[..., None]
-        edge_ac = a + ac * t_ac[..., None]
-        edge_bc = b + (c - b) * t_bc[..., None]
-        cand = [closest, edge_ab, edge_ac, edge_bc, a + 0 * q, b + 0 * q, c + 0 * q]
-        inside = (va >= 0) & (vb >= 0) & (vc >= 0)
-        dist = [np.where(inside, np.linalg.norm(q - closest, axis=-1), np.inf)]
-        dist += [np.linalg.norm(q - e, axis=-1) for e in cand[1:]]
-        out[k : k + 64] = np.min(np.stack(dist, 0), axis=(0, 2))
+        out[k : k + 64] = np.min(_closest_distance(q, a, b, c), axis=1)
     return out
+
+
+def min_point_triangle_distance(
+    points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
+) -> float:
+    """The smallest distance from any of ``points`` (M, 3) mm to the mesh's surface, mm.
+
+    Exactly ``point_triangle_distance(points, vertices, faces).min()`` (the same pairs give
+    the same floating-point values), but only pairs that can hold the minimum are measured:
+
+    1. an upper bound U: the distance to the nearest mesh vertex, of the 64 points nearest
+       the mesh's bounding box, then of every point no farther than that from the box;
+    2. candidate pairs: points no farther than U from that box, with the triangles whose
+       centroids lie within U + (largest centroid-to-vertex radius) of them (KD-trees);
+    3. each pair's lower bound, the larger of |p - centroid| - radius and the distance to the
+       triangle's own bounding box; pairs are measured exactly in order of that bound, until
+       the next bound exceeds the smallest distance found (which is then the minimum).
+    """
+    from scipy.spatial import cKDTree
+
+    p = np.asarray(points, dtype=np.float64)
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    if len(p) == 0 or len(f) == 0:
+        raise ValueError("min_point_triangle_distance needs at least one point and one triangle")
+    tri = v[f]
+    centre = tri.mean(axis=1)
+    radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
+    lo, hi = tri.min(axis=(0, 1)), tri.max(axis=(0, 1))
+    box = np.linalg.norm(np.maximum(lo - p, 0.0) + np.maximum(p - hi, 0.0), axis=1)
+    vertex_tree = cKDTree(v[np.unique(f)])
+    first = np.argsort(box, kind="stable")[:64]
+    upper = float(vertex_tree.query(p[first])[0].min())
+    cand = np.flatnonzero(box <= upper * (1 + 1e-9) + 1e-9)
+    upper = min(upper, float(vertex_tree.query(p[cand])[0].min()))
+    slack = 1e-9 * (1.0 + upper)  # the bounds are compared in floating point
+    cand = cand[box[cand] <= upper + slack]
+    pairs = cKDTree(p[cand]).sparse_distance_matrix(
+        cKDTree(centre), upper + float(radius.max()) + slack, output_type="ndarray"
+    )
+    pi, ti = cand[pairs["i"]], pairs["j"].astype(np.int64)
+    t_lo, t_hi, q = tri[ti].min(axis=1), tri[ti].max(axis=1), p[pi]
+    gap = np.linalg.norm(np.maximum(t_lo - q, 0.0) + np.maximum(q - t_hi, 0.0), axis=1)
+    bound = np.maximum(pairs["v"] - radius[ti], gap)
+    keep = np.flatnonzero(bound <= upper + slack)
+    order = keep[np.argsort(bound[keep], kind="stable")]
+    best = np.inf
+    for k in range(0, len(order), 256):
+        if bound[order[k]] > min(best, upper) + slack:
+            break
+        sel = order[k : k + 256]
+        d = _closest_distance(p[pi[sel]], tri[ti[sel], 0], tri[ti[sel], 1], tri[ti[sel], 2])
+        best = min(best, float(d.min()))
+    return best

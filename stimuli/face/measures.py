@@ -121,8 +121,9 @@ def lip_to_incisor_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
 
     The smallest distance from the lower lip's vertices (the ``lower_lip_region_index``
     landmark where the face has it, else its inner contour) to the surface of the posed
-    ``teeth_upper`` mesh.  A face without upper teeth measures to the ``upper_incisor_edge``
-    point instead.
+    ``teeth_upper`` mesh (exact; :func:`~stimuli.face.geometry.min_point_triangle_distance`
+    measures only the pairs that can be nearest, about 50 ms a frame on the default face).  A
+    face without upper teeth measures to the ``upper_incisor_edge`` point instead.
     """
     key = (
         "lower_lip_region_index"
@@ -134,10 +135,10 @@ def lip_to_incisor_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
     if teeth is None:
         upper = np.asarray(face.landmarks["upper_incisor_edge"], dtype=np.float64)
         return float(np.min(np.linalg.norm(lower - upper, axis=1)))
-    from stimuli.face.geometry import point_triangle_distance
+    from stimuli.face.geometry import min_point_triangle_distance
 
     vertices = posed.get("teeth_upper", teeth.vertices)
-    return float(np.min(point_triangle_distance(lower, vertices, teeth.faces)))
+    return min_point_triangle_distance(lower, vertices, teeth.faces)
 
 
 def tongue_tip_mm(face: Face, posed: Mapping[str, np.ndarray]) -> float:
