@@ -4,8 +4,10 @@ rules on constructed sidecars."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stimuli.designs import vcv_set
@@ -138,6 +140,57 @@ def test_jittered_repetitions_render_at_their_recorded_rates(tmp_path, monkeypat
         assert abs(rate / 1.2 - 1) <= 0.05
 
 
+# -- resuming ------------------------------------------------------------------------------
+
+
+def _stamp(folder):
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(folder.iterdir())}
+
+
+def _resume_run(tmp_path, monkeypatch, settings, **kw):
+    calls, kept = [], []
+    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
+    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    tokens = vcv_set.plan_vcv_set("b,d", "a", tmp_path, repetitions=2)
+    vcv_set.render_vcv_set(tokens, settings, on_skip=kept.append, **kw)
+    return [c[1] for c in calls], kept
+
+
+def test_a_rerun_keeps_finished_tokens_untouched(tmp_path, monkeypatch):
+    first, _ = _resume_run(tmp_path, monkeypatch, Settings())
+    assert first == ["a-b-a_r1.mp4", "a-d-a_r1.mp4"]  # the r2s are copies
+    before = _stamp(tmp_path)
+    again, kept = _resume_run(tmp_path, monkeypatch, Settings())
+    assert again == [] and kept == ["a-b-a_r1.mp4", "a-b-a_r2.mp4", "a-d-a_r1.mp4", "a-d-a_r2.mp4"]
+    assert _stamp(tmp_path) == before  # nothing rewritten: same mtime_ns and bytes
+    sidecar = json.loads((tmp_path / "a-b-a_r2.json").read_text())
+    assert len(sidecar["resume"]["key"]) == 64 and "settings" in sidecar["resume"]["covers"]
+
+
+def test_a_changed_setting_a_changed_file_or_force_renders_again(tmp_path, monkeypatch):
+    _resume_run(tmp_path, monkeypatch, Settings())
+    calls, kept = _resume_run(tmp_path, monkeypatch, Settings(crf=20))
+    assert calls == ["a-b-a_r1.mp4", "a-d-a_r1.mp4"] and kept == []
+    (tmp_path / "a-d-a_r1.TextGrid").write_text("edited")  # its checksum no longer matches
+    calls, kept = _resume_run(tmp_path, monkeypatch, Settings(crf=20))
+    assert calls == ["a-d-a_r1.mp4"] and kept == ["a-b-a_r1.mp4", "a-b-a_r2.mp4", "a-d-a_r2.mp4"]
+    (tmp_path / "a-b-a_r1.json").unlink()  # as if the run stopped before its sidecar
+    calls, _ = _resume_run(tmp_path, monkeypatch, Settings(crf=20))
+    assert calls == ["a-b-a_r1.mp4"]
+    calls, kept = _resume_run(tmp_path, monkeypatch, Settings(crf=20), force=True)
+    assert calls == ["a-b-a_r1.mp4", "a-d-a_r1.mp4"] and kept == []
+
+
+def test_the_render_key_covers_software_and_speech(tmp_path, monkeypatch):
+    token = vcv_set.plan_vcv_set("b", "a", tmp_path)[0]
+    part = {"name": "default", "fingerprint": "f", "table": {}}
+    base = vcv_set.token_key(token, Settings(), part, {"lipstim": "0.1"})
+    assert base == vcv_set.token_key(token, Settings(), part, {"lipstim": "0.1"})
+    assert base != vcv_set.token_key(token, Settings(), part, {"lipstim": "0.2"})
+    assert base != vcv_set.token_key(token, Settings(), {**part, "fingerprint": "g"}, {})
+    assert base != vcv_set.token_key(token, Settings(rate=1.01), part, {"lipstim": "0.1"})
+
+
 # -- validation rules on constructed sidecars ----------------------------------------------
 
 
@@ -215,3 +268,118 @@ def test_a_changed_file_fails_its_checksum(tmp_path):
     rec = validate_stimulus(path)
     assert checks_by_rule(rec)[("sha256:aba.mp4", None)]["passed"] is False
     assert rec["status"] == "fail"
+
+
+# -- the rules table ------------------------------------------------------------------------
+
+
+def _rules(tmp_path, text):
+    path = tmp_path / "rules.toml"
+    path.write_text(text + "\n[tracks_fallback]\nclosure_at_least = 0.99\n")
+    from stimuli.designs.validate_rules import load_rules
+
+    return load_rules(path)
+
+
+def test_the_shipped_rules_have_the_new_facts():
+    from stimuli.designs.validate_rules import load_rules
+
+    rules = load_rules()
+    by_name = {r.name: r for r in rules.rules}
+    lab = by_name["labiodental_contact"].conditions[0]
+    assert (lab.measure, lab.statistic, lab.bound, lab.value) == ("lip_to_incisor_mm", "min",
+                                                                   "at_most", 1.0)  # fmt: skip
+    tongue = by_name["dental_tongue"].conditions[0]
+    assert (tongue.measure, tongue.statistic, tongue.bound, tongue.value) == (
+        "tongue_tip_mm", "max", "at_least", 0.0)  # fmt: skip
+    protrusion, width = by_name["rounding"].conditions
+    assert by_name["rounding"].phonemes == ("UW", "UH", "OW", "W")
+    assert (protrusion.measure, protrusion.bound) == ("lip_protrusion_mm", "at_least")
+    assert (width.measure, width.reference, width.bound) == ("lip_width_mm", "neighbour_vowel",
+                                                             "at_most")  # fmt: skip
+    assert width.limit(52.0) == 52.0 - width.value
+    (jaw,) = rules.tracks_rules
+    assert (jaw.name, jaw.measure, jaw.channel, jaw.severity) == (
+        "jaw_follows_tracks", "jaw_deg", "jaw_deg", "fail")  # fmt: skip
+    assert all(r.message for r in rules.rules)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            '[rules.x]\nphonemes = ["F"]\nstatistic = "min"\nat_most_mm = 1\nseverty = "fail"',
+            "key 'rules.x.severty': unknown key; valid: places",
+        ),
+        (
+            '[rules.x]\nphonemes = ["F"]\nmeasure = "lip_gap"\nstatistic = "min"\nat_most_mm = 1',
+            "key 'rules.x.measure': must be one of lip_aperture_mm, lip_width_mm",
+        ),
+        (
+            '[rules.x]\nphonemes = ["F"]\nmeasure = "jaw_deg"\nstatistic = "max"\nat_most_mm = 1',
+            "key 'rules.x.at_most_mm': unknown key; valid: places, kinds, heights, phonemes, "
+            "severity, message, require, measure, statistic, reference, at_most_deg, at_least_deg",
+        ),
+        (
+            '[rules.x]\nphonemes = ["F"]\nmeasure = "jaw_deg"\nstatistic = "max"',
+            "key 'rules.x': needs exactly one of at_most_deg, at_least_deg, below_reference_deg",
+        ),
+        (
+            '[rules.x]\nphonemes = ["W"]\nmeasure = "lip_width_mm"\nstatistic = "min"\n'
+            "below_reference_mm = 1",
+            "key 'rules.x.reference': must be one of rest, neighbour_vowel",
+        ),
+        (
+            '[rules.x]\nphonemes = ["W"]\n[[rules.x.require]]\nstatistic = "median"\nat_most_mm = 1',
+            'key \'rules.x.require[0].statistic\': must be "min" or "max"',
+        ),
+        ('[rules.x]\nphonemes = ["W"]', "key 'rules.x': states no condition"),
+        (
+            '[tracks_rules.j]\nmeasure = "jaw_deg"\nchannel = "jaw_deg"',
+            "key 'tracks_rules.j.tolerance': missing",
+        ),
+        (
+            '[tracks_rules.j]\nmeasure = "jaw_deg"\nchannel = "jaw_deg"\ntolerance = 1\nlimit = 2',
+            "key 'tracks_rules.j.limit': unknown key; valid: measure, channel, tolerance",
+        ),
+        ("[checks]\nx = 1", "key 'checks': unknown key; valid: rules, tracks_rules"),
+    ],
+)
+def test_a_bad_rules_table_is_a_one_line_error_naming_file_and_key(tmp_path, text, message):
+    with pytest.raises(LipstimError, match=re.escape(message)) as err:
+        _rules(tmp_path, text)
+    assert "rules.toml" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_rounded_vowel_is_compared_with_its_unrounded_neighbour_or_rest(tmp_path):
+    # Widths measured by hand-made values: W (frames 5-6) must be 1 mm narrower than the
+    # nearest unrounded vowel's midpoint frame; UW beside only rounded sounds uses rest.
+    rules = _rules(
+        tmp_path,
+        '[rules.round]\nphonemes = ["W", "UW"]\nmeasure = "lip_width_mm"\n'
+        'statistic = "min"\nreference = "neighbour_vowel"\nbelow_reference_mm = 1.0',
+    )
+    from stimuli.designs import validate
+
+    segs = [{"symbol": s, "start": a, "end": b} for s, a, b in
+            [("sil", 0, 0.2), ("AA1", 0.2, 0.5), ("W", 0.5, 0.7), ("IY1", 0.7, 1.0)]]  # fmt: skip
+    width = np.array([52, 52, 53, 54, 53, 49, 50, 60, 62, 61], dtype=float)
+
+    class Posed:
+        face, rest = "hand", {"lip_width_mm": 52.0}
+        values, unavailable = {"lip_width_mm": width}, {}
+
+    from fractions import Fraction
+
+    from visemes.inventory import load_inventory
+
+    cond, rule = rules.rules[0].conditions[0], rules.rules[0]
+    value, ref = validate._reference(cond, rule, 2, segs, width, Posed, load_inventory(),
+                                     Fraction(10), 10)  # fmt: skip
+    # AA1 0.2-0.5 s: frames 2-4, midpoint 0.35 s -> frame 3 (54); IY1: frames 7-9 -> frame 8
+    # (62); the stricter (narrower) one is AA1's.
+    assert (value, ref["what"]) == (54.0, "AA1 at frame 3 (its midpoint)")
+    alone = [segs[0], {"symbol": "UW1", "start": 0.2, "end": 1.0}]
+    value, ref = validate._reference(cond, rule, 1, alone, width, Posed, load_inventory(),
+                                     Fraction(10), 10)  # fmt: skip
+    assert (value, ref["what"]) == (52.0, "rest pose")

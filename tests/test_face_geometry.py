@@ -13,6 +13,7 @@ from stimuli.face.geometry import (
     combine,
     faces_in_box,
     intersecting_pairs,
+    min_point_triangle_distance,
     point_triangle_distance,
 )
 
@@ -39,6 +40,42 @@ def test_point_triangle_distance_on_hand_worked_cases():
     pts = np.array([[0.5, 0.5, 3.0], [-1.0, -1.0, 0.0], [1.0, -2.0, 0.0], [2.0, 2.0, 0.0]])
     expect = [3.0, np.sqrt(2.0), 2.0, np.sqrt(2.0)]
     np.testing.assert_allclose(point_triangle_distance(pts, v, f), expect, atol=1e-12)
+
+
+def test_min_point_triangle_distance_on_hand_worked_cases():
+    # Two triangles: z = 0 and a copy 5 mm up; each point's nearest is worked out by hand.
+    v = np.array([[0.0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 5], [2, 0, 5], [0, 2, 5]])
+    f = np.array([[0, 1, 2], [3, 4, 5]])
+    assert min_point_triangle_distance(np.array([[0.5, 0.5, 3.0]]), v, f) == 2.0  # to z = 5
+    assert min_point_triangle_distance(np.array([[0.5, 0.5, 1.5]]), v, f) == 1.5  # to z = 0
+    far = np.array([[10.0, 0, 0], [1.0, -2.0, 0.0], [3.0, 3.0, 2.5]])
+    assert min_point_triangle_distance(far, v, f) == 2.0  # (1, -2, 0): to the edge y = 0
+    with pytest.raises(ValueError):
+        min_point_triangle_distance(np.zeros((0, 3)), v, f)
+
+
+def test_min_point_triangle_distance_is_the_brute_force_minimum_on_the_lips_and_teeth(face):
+    # The lower lip against the upper teeth in /afa/ (rest, open vowel, labiodental contact):
+    # the pruned search gives exactly the brute force's minimum over all pairs (random
+    # subsets of the lip, so the brute force stays quick); on the whole lip region it is at
+    # most the brute force over the 300 lip points nearest the teeth, in any point order.
+    from coarticulation.blending import make_tracks
+    from visemes.parse import segments_from_input
+
+    tracks = make_tracks(segments_from_input("a/f/a"), fps="30", method="waters-parke")
+    region = np.asarray(face.landmarks["lower_lip_region_index"], dtype=int)
+    teeth = face.parts["teeth_upper"].faces
+    rng = np.random.default_rng(3)
+    for n in (0, 12, 17):
+        posed = face.pose(tracks.frame(n))
+        lip, upper = posed["skin"][region], posed["teeth_upper"]
+        sub = lip[rng.choice(len(lip), 300, replace=False)]
+        brute = point_triangle_distance(sub, upper, teeth).min()
+        assert min_point_triangle_distance(sub, upper, teeth) == brute
+        near = lip[np.argsort(np.linalg.norm(lip - upper.mean(axis=0), axis=1))[:300]]
+        whole = min_point_triangle_distance(lip, upper, teeth)
+        assert whole <= point_triangle_distance(near, upper, teeth).min()
+        assert whole == min_point_triangle_distance(lip[::-1], upper, teeth)
 
 
 def test_boundary_loops_find_a_cut():

@@ -28,10 +28,13 @@ def add_parsers(sub, common) -> dict:
         "  lipstim vcv --consonants b,v,th,d,g --vowels a --view mouth --size 320x240 -o mouth\n"
         "  lipstim vcv --consonants b,d,g --vowels a --audio espeak -o spoken\n"
         "  lipstim vcv --consonants b,d --vowels a --audio recording --recordings rec/ -o rec-set\n"
+        "  lipstim vcv --consonants f,th,w --vowels a --size 160x120 -o set --force\n"
         "\nnames: aba.mp4, or a-b-a_r1.mp4 ... with --repetitions > 1 (identical copies unless "
         "--jitter).\n"
         "--audio espeak|mbrola|recording: each token is timed by its own speech (stops by their "
-        "acoustic\nclosure and burst) and the speech is muxed, so lips and sound agree.",
+        "acoustic\nclosure and burst) and the speech is muxed, so lips and sound agree.\n"
+        "rerunning the same command renders only the tokens not finished yet (an interrupted "
+        "run resumes);\n--force renders them all again.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("-o", "--output", required=True, type=Path, help="folder for the set")
@@ -55,6 +58,12 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="render every token again (default: keep tokens already rendered with the same "
+        "settings, inputs and software)",
+    )
     render_options(p)
     speech_source_options(
         p, "--audio", "audio_source", ("none", "espeak", "mbrola", "recording"), "none"
@@ -153,13 +162,21 @@ def _vcv(args) -> int:
     source = speech_source(args.audio_source, args.voice, args.recordings)
     tokens = plan_vcv_set(args.consonants, args.vowels, args.output, args.repetitions, args.jitter)
     update, close = progress(args.quiet)
+    kept = []
     try:
-        paths = render_vcv_set(tokens, settings(args), on_frame=update, audio=source)
+        paths = render_vcv_set(
+            tokens,
+            settings(args),
+            on_frame=update,
+            audio=source,
+            force=args.force,
+            on_skip=kept.append,
+        )
     finally:
         close()
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
-        set_summary(args.output, len(paths), report)
+        set_summary(args.output, len(paths), report, kept=len(kept))
     return validation_status(args.output, report)
 
 
@@ -188,11 +205,16 @@ def validation_status(folder: Path, report: dict) -> int:
     return 0
 
 
-def set_summary(folder: Path, n: int, report: dict) -> None:
+def set_summary(folder: Path, n: int, report: dict, kept: int | None = None) -> None:
     v = report["summary"]
     print(f"{n} stimuli in {folder.resolve()}/")
+    if kept is not None:
+        print(
+            f"  rendered {n - kept}, kept {kept} already rendered with the same settings, inputs "
+            "and software" + (" (--force renders them again)" if kept else "")
+        )
     print("  trial lists: conditions.csv, timeline.json, stimuli.csv")
-    print("  review: index.html, review/*.contact.png, review/*.tracks.png")
+    print("  review: index.html, review/*.contact.png, *.tracks.png, *.measures.csv")
     print(
         f"  validation: {v['pass']} pass, {v['warning']} with warnings, {v['fail']} fail "
         "(validation.txt)"

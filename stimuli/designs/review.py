@@ -233,10 +233,11 @@ def index_page(
         stem = s.video.stem
         sheet = base / REVIEW_DIR / f"{stem}.contact.png"
         plot = base / REVIEW_DIR / f"{stem}.tracks.png"
+        measured = base / REVIEW_DIR / f"{s.sidecar_path.stem}.measures.csv"
         st = status.get(s.sidecar_path.name, "")
         review_links = " ".join(
             f'<a href="{_esc(_rel(p, base))}">{label}</a>'
-            for p, label in ((sheet, "key frames"), (plot, "tracks"))
+            for p, label in ((sheet, "key frames"), (plot, "tracks"), (measured, "measures"))
             if p.is_file()
         )
         rows.append(

@@ -232,7 +232,9 @@ def _segment_checks(rules: Rules, sidecar, posed, why, recorded, tracks, invento
             if not rule.matches(phone):
                 continue
             if len(frames) == 0:
-                c = _unchecked(rule, seg, "no frame falls inside this phoneme; raise the frame rate")
+                c = _unchecked(
+                    rule, seg, "no frame falls inside this phoneme; raise the frame rate"
+                )
                 checks.append({**c, "passed": False, "severity": "warning"})
                 continue
             for cond in rule.conditions:
@@ -251,10 +253,13 @@ def _segment_checks(rules: Rules, sidecar, posed, why, recorded, tracks, invento
                         ref_value, ref = _reference(
                             cond, rule, i, segs, values, posed, inventory, fps, n
                         )
+                        ref["margin"] = cond.value
                     limit = cond.limit(ref_value)
                     checks.append(_check(rule, cond, seg, frames, values, source, limit, ref))
-                elif rule.name == "bilabial_closure" and tracks is not None and (
-                    rules.closure_channel in tracks.channels
+                elif (
+                    rule.name == "bilabial_closure"
+                    and tracks is not None
+                    and (rules.closure_channel in tracks.channels)
                 ):
                     checks.append(_closure_fallback(rule, rules, seg, frames, tracks))
                 else:
@@ -430,7 +435,11 @@ def _line(c: dict) -> str:
         op = "<=" if c["bound"] == "at_most" else ">="
         need = f"{op} {c['threshold']:g}"
         if "reference" in c:
-            need += f", from {c['reference']['what']} {c['reference']['value']:g}"
+            ref, sign = c["reference"], "-" if c["bound"] == "at_most" else "+"
+            need = (
+                f"{op} {c['threshold']:.2f} = {ref['what']} {ref['value']:.2f} {sign} "
+                f"{ref['margin']:g}"
+            )
         what = f"{c['statistic']} {c['measure']}"
         return (
             f"  {mark}  {c['rule']:<22} {c['phoneme']:<4} {c['start']:.3f}-{c['end']:.3f} s "

@@ -178,4 +178,3 @@ def measures_csv(m: StimulusMeasures, phonemes: list[dict]) -> str:
 def _fixed(v: float) -> str:
     text = f"{v:.6f}"
     return "0.000000" if text == "-0.000000" else text
-

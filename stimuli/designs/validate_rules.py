@@ -293,10 +293,11 @@ def _tracks_rule(table: DataTable, name: str, r) -> TracksRule:
 def load_rules(name_or_path: str | Path = "validation") -> Rules:
     """The rules table (shipped by name, or a path to your own); see the module docstring."""
     table = load_table("stimuli.designs", name_or_path)
-    _check_keys(
-        table, "", table.data, ["rules", "tracks_rules", "consistency", "tracks_fallback"]
-    )
-    rules = tuple(_segment_rule(table, n, r) for n, r in table.section("rules").items())
+    _check_keys(table, "", table.data, ["rules", "tracks_rules", "consistency", "tracks_fallback"])
+    segment = table.data.get("rules", {})
+    if not isinstance(segment, Mapping):
+        raise table.error("rules", "must be a table of tables")
+    rules = tuple(_segment_rule(table, n, r) for n, r in segment.items())
     tracks = table.data.get("tracks_rules", {})
     if not isinstance(tracks, Mapping):
         raise table.error("tracks_rules", "must be a table of tables")

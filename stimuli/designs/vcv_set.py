@@ -14,7 +14,10 @@
 * with an audio source (``--audio espeak|mbrola|recording``) every token is timed by its own
   speech, which is muxed (:mod:`stimuli.designs.spoken`); the sidecar's ``timing`` and
   ``audio`` records say which source, voice and espeak-ng version;
-* each sidecar gets a ``design`` record (set, token, consonant, vowel, repetition);
+* each sidecar gets a ``design`` record (set, token, consonant, vowel, repetition) and a
+  ``resume`` record (its render key: :mod:`stimuli.designs.resume`); a rerun with the same
+  arguments keeps every token already finished with the same key, untouched, and renders
+  the rest (``force`` renders everything);
 * :func:`finish_set` writes the trial lists (:mod:`stimuli.designs.trials`), the validation
   report (:mod:`stimuli.designs.validate`), and the contact sheets, track plots and
   ``index.html`` (:mod:`stimuli.designs.review`).
@@ -29,6 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
+from stimuli.designs.resume import FORMAT as RESUME_FORMAT
+from stimuli.designs.resume import (
+    face_fingerprint,
+    finished,
+    render_key,
+    resume_record,
+    speech_record,
+)
+from stimuli.designs.sidecar import settings_record, software_versions
 from stimuli.designs.speech_audio import AudioSource
 from stimuli.designs.spoken import render_spoken
 from stimuli.designs.stimulus import Settings, render_stimulus
@@ -126,11 +138,30 @@ def plan_vcv_set(
     return tokens
 
 
-def _annotate(sidecar_path: Path, token: Token) -> dict:
+def _annotate(sidecar_path: Path, token: Token, key: str | None = None) -> dict:
     sidecar = json.loads(sidecar_path.read_text(encoding="utf-8"))
     sidecar["design"] = token.design()
+    if key is not None:
+        sidecar["resume"] = resume_record(key)
     write_atomic(sidecar_path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
     return sidecar
+
+
+def token_key(token: Token, s: Settings, face_part: dict, versions: dict, speech=None) -> str:
+    """The render key (:mod:`stimuli.designs.resume`) of ``token`` rendered with settings
+    ``s`` (its rate already jittered), the face ``face_part`` (name, fingerprint, table), the
+    software ``versions`` and its ``speech`` (None when silent)."""
+    return render_key(
+        {
+            "format": RESUME_FORMAT,
+            "input": token.text,
+            "design": token.design(),
+            "settings": settings_record(s),
+            "face": face_part,
+            "speech": speech_record(speech),
+            "software": versions,
+        }
+    )
 
 
 def _copy(token: Token) -> Path:
@@ -155,13 +186,20 @@ def render_vcv_set(
     settings: Settings,
     on_frame: Callable[[str, int, int], None] | None = None,
     audio: AudioSource | None = None,
+    force: bool = False,
+    on_skip: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Render (or copy) every token; returns the sidecar paths in token order.
 
     With ``audio`` (:func:`stimuli.designs.speech_audio.audio_source`), each token is timed
     by its own speech from that source and the speech is muxed
     (:func:`stimuli.designs.spoken.render_spoken`); every token's speech is made (or its
-    recording read) before anything renders, so a missing file fails at once."""
+    recording read) before anything renders, so a missing file fails at once.
+
+    Resuming: a token whose sidecar holds the same render key (:func:`token_key`) and whose
+    files all match their checksums is kept as it is (not rendered, not rewritten;
+    ``on_skip(name)`` is called); ``force`` renders every token again."""
+    from stimuli.designs.stimulus import face_table
     from stimuli.face.face import load_face
 
     tokens = [
@@ -175,12 +213,25 @@ def render_vcv_set(
             if t.copy_of is None:
                 speech[t.out] = audio.speech(t.text, rate=round(settings.rate * t.rate_factor, 6))
     face = load_face(settings.face)
+    face_part = {
+        "name": settings.face,
+        "fingerprint": face_fingerprint(face),
+        "table": face_table(settings) if face is not None else None,
+    }
+    versions = software_versions()
     paths = []
     for t in tokens:
+        s = replace(settings, rate=round(settings.rate * t.rate_factor, 6))
+        key = token_key(t, s, face_part, versions, speech.get(t.copy_of or t.out))
+        path = t.out.with_suffix(".json")
+        if not force and finished(path, key):
+            if on_skip:
+                on_skip(t.out.name)
+            paths.append(path)
+            continue
         if t.copy_of is not None:
-            path = _copy(t)
+            _copy(t)
         else:
-            s = replace(settings, rate=round(settings.rate * t.rate_factor, 6))
 
             def progress(done, total, name=t.out.name):
                 if on_frame:
@@ -190,8 +241,7 @@ def render_vcv_set(
                 render_stimulus(t.text, t.out, s, face=face, progress=progress)
             else:
                 render_spoken(t.text, t.out, s, speech[t.out], face=face, progress=progress)
-            path = t.out.with_suffix(".json")
-        _annotate(path, t)
+        _annotate(path, t, key)
         paths.append(path)
     return paths
 
