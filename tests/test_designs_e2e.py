@@ -65,6 +65,7 @@ def test_the_set_folder_holds_what_the_docs_list(vcv):
         f"{s}{ext}" for s in ("aba", "ada") for ext in (".mp4", ".json", ".tracks.csv", ".TextGrid")
     ]
     review = [f"review/{s}.{k}.png" for s in ("aba", "ada") for k in ("contact", "tracks")]
+    review += [f"review/{s}.measures.csv" for s in ("aba", "ada")]
     lists = ["lists/list_01.csv", "lists/list_01.json", "lists/list_02.csv", "lists/list_02.json"]
     expected = (
         stimuli

@@ -263,12 +263,12 @@ def _segment_checks(rules: Rules, sidecar, posed, why, recorded, tracks, invento
                 ):
                     checks.append(_closure_fallback(rule, rules, seg, frames, tracks))
                 else:
-                    reason = posed_reason(posed, cond.measure, why)
+                    reason = _posed_reason(posed, cond.measure, why)
                     checks.append(_unchecked(rule, seg, f"not checked: {reason}", cond))
     return checks, targets
 
 
-def posed_reason(posed, measure: str, why: str | None) -> str:
+def _posed_reason(posed, measure: str, why: str | None) -> str:
     if posed is not None and measure in posed.unavailable:
         return posed.unavailable[measure]
     return f"{measure} not measured ({why or 'no posed face'})"
@@ -305,7 +305,7 @@ def _tracks_checks(rules: Rules, posed: StimulusMeasures | None, why: str | None
         base = {"rule": t.name, "kind": "tracks", "measure": t.measure, "channel": t.channel,
                 "severity": t.severity, "message": t.message}  # fmt: skip
         if posed is None or t.measure not in posed.values:
-            out.append({**base, "passed": None, "detail": "not checked: " + posed_reason(
+            out.append({**base, "passed": None, "detail": "not checked: " + _posed_reason(
                 posed, t.measure, why)})  # fmt: skip
             continue
         measured = posed.values[t.measure]
