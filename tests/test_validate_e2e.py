@@ -105,6 +105,7 @@ def test_the_set_passes_the_articulatory_rules(vcv):
         jaw = check(record, "jaw_follows_tracks")
         assert jaw["passed"] and jaw["value"] <= 1e-6
         assert check(record, "measures_match_sidecar")["passed"]
+    assert 'href="review/afa.measures.csv"' in (vcv / "index.html").read_text()
     text = (vcv / "validation.txt").read_text()
     assert "flags:" not in text
     for rule in ("labiodental_contact", "dental_tongue", "rounding", "jaw_follows_tracks"):
