@@ -208,10 +208,10 @@ def validation_status(folder: Path, report: dict) -> int:
 def set_summary(folder: Path, n: int, report: dict, kept: int | None = None) -> None:
     v = report["summary"]
     print(f"{n} stimuli in {folder.resolve()}/")
-    if kept is not None:
+    if kept:
         print(
             f"  rendered {n - kept}, kept {kept} already rendered with the same settings, inputs "
-            "and software" + (" (--force renders them again)" if kept else "")
+            "and software (--force renders them again)"
         )
     print("  trial lists: conditions.csv, timeline.json, stimuli.csv")
     print("  review: index.html, review/*.contact.png, *.tracks.png, *.measures.csv")

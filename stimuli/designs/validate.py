@@ -218,6 +218,9 @@ def _targets(seg, frames, posed: StimulusMeasures, fps) -> dict:
 
 
 def _segment_checks(rules: Rules, sidecar, posed, why, recorded, tracks, inventory) -> tuple:
+    """The segment rules' checks and the per-phoneme targets of one stimulus: measures from
+    the posed face (``posed``), else the sidecar's recorded aperture, else the tracks'
+    closure channel for the bilabial rule; anything else is "not checked" (``why``)."""
     fps, n = Fraction(sidecar["fps"]), int(sidecar["frame_count"])
     segs = sidecar.get("phonemes", [])
     checks, targets = [], []

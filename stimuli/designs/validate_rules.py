@@ -147,12 +147,6 @@ class Rules:
     closure_at_least: float
     aperture_tolerance_mm: float
 
-    @property
-    def measures(self) -> set[str]:
-        """Every measure some rule needs."""
-        out = {c.measure for r in self.rules for c in r.conditions}
-        return out | {t.measure for t in self.tracks_rules}
-
     def describe(self) -> dict:
         return {
             "table": self.origin,
