@@ -12,6 +12,23 @@ from stimuli.cli.options import audio_options, progress, render_options, setting
 from visemes.errors import LipstimError
 
 
+def _reading_options(g, timing_help: str) -> None:
+    """``--notation``, ``--g2p`` and ``--timing``: how an input is read and timed."""
+    g.add_argument(
+        "--notation",
+        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
+        default="auto",
+        help="how to read INPUT (default: auto, see docs/inputs.md)",
+    )
+    g.add_argument(
+        "--g2p",
+        choices=("cmudict", "espeak"),
+        default="cmudict",
+        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
+    )
+    g.add_argument("--timing", choices=("default", "espeak"), default="default", help=timing_help)
+
+
 def add_parsers(sub, common) -> dict:
     """Add ``say``, ``demo``, ``phonemes`` and ``tracks`` to ``sub``; return name -> handler."""
     p = sub.add_parser(
@@ -39,23 +56,8 @@ def add_parsers(sub, common) -> dict:
     )
     p.add_argument("-o", "--output", required=True, type=Path, help="output video, .mp4")
     g = p.add_argument_group("input and timing (as for lipstim phonemes)")
-    g.add_argument(
-        "--notation",
-        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
-        default="auto",
-        help="how to read INPUT (default: auto, see docs/inputs.md)",
-    )
-    g.add_argument(
-        "--g2p",
-        choices=("cmudict", "espeak"),
-        default="cmudict",
-        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
-    )
-    g.add_argument(
-        "--timing",
-        choices=("default", "espeak"),
-        default="default",
-        help="default duration model, or espeak-ng's timing, whose speech becomes the audio",
+    _reading_options(
+        g, "default duration model, or espeak-ng's timing, whose speech becomes the audio"
     )
     g.add_argument("--voice", default=None, help="espeak-ng voice (en-us; MBROLA: mb-us1)")
     g.add_argument(
@@ -108,24 +110,7 @@ def add_parsers(sub, common) -> dict:
     )
     p.add_argument("--rate", type=float, default=1.0, help="speaking rate factor (default 1.0)")
     p.add_argument("--ipa", action="store_true", help="symbols in IPA instead of ARPAbet")
-    p.add_argument(
-        "--notation",
-        choices=("auto", "shorthand", "arpabet", "ipa", "text"),
-        default="auto",
-        help="how to read INPUT (default: auto, see docs/inputs.md)",
-    )
-    p.add_argument(
-        "--g2p",
-        choices=("cmudict", "espeak"),
-        default="cmudict",
-        help="words to phonemes: CMUdict (default) or espeak-ng's letter-to-sound rules",
-    )
-    p.add_argument(
-        "--timing",
-        choices=("default", "espeak"),
-        default="default",
-        help="default duration model, or espeak-ng's own timing (with audio)",
-    )
+    _reading_options(p, "default duration model, or espeak-ng's own timing (with audio)")
     p.add_argument("--voice", default="en-us", help="espeak-ng voice (en-us; MBROLA: mb-us1)")
     p.add_argument("--audio", type=Path, help="with --timing espeak: write the speech as WAV")
     p.add_argument("--textgrid", type=Path, help="read the timing from a Praat TextGrid")

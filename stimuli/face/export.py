@@ -8,29 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
+from stimuli.face.usermesh import OPTIONAL, REQUIRED
 from visemes.errors import LipstimError
 
 FORMATS = (".ply", ".obj", ".glb", ".stl", ".off")
-LANDMARK_KEYS = (
-    "mouth_corner_l",
-    "mouth_corner_r",
-    "upper_lip_inner",
-    "lower_lip_inner",
-    "upper_lip_outer",
-    "lower_lip_outer",
-    "eye_centre_l",
-    "eye_centre_r",
-    "nose_tip",
-    "chin",
-    "condyle_l",
-    "condyle_r",
-    "tragion_l",
-    "tragion_r",
-    "upper_incisor_edge",
-    "lower_incisor_edge",
-    "gnathion",
-    "subnasale",
-)
+# The landmarks a rig is made from (lipstim rig): required, then optional.
+LANDMARK_KEYS = REQUIRED + OPTIONAL
 
 
 def outer_skin(face) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
