@@ -117,7 +117,14 @@ def test_auto_parameters_without_a_sidecar_are_an_error(clip, tmp_path):
 
 def test_degraded_video_keeps_fps_frames_and_size(clip, tmp_path):
     out = tmp_path / "blurred" / "clip.mp4"
-    sc = degrade_video(clip, out, [parse_spec("blur:sigma=2"), parse_spec("invert")])
+    calls = []
+    sc = degrade_video(
+        clip,
+        out,
+        [parse_spec("blur:sigma=2"), parse_spec("invert")],
+        progress=lambda done, total: calls.append((done, total)),
+    )
+    assert calls == [(n, 6) for n in range(1, 7)]  # the progress bar's callback, every frame
     info = probe(out)
     assert info["r_frame_rate"] == info["avg_frame_rate"] == FPS
     assert info["decoded_frames"] == info["nb_frames"] == 6 == sc["frame_count"]

@@ -71,9 +71,10 @@ findings, `doctor`'s checks, a set's `validation.txt`) print it and end with one
 before or after the command: `lipstim -q demo` and `lipstim demo -q` are the same. Errors are
 still printed.
 
-**Progress bars.** The commands that render (`say`, `demo`, `render`, `vcv`, `mcgurk`,
-`continuum`, `batch`) draw a progress bar on stderr, one per stimulus being rendered (frames
-done of all frames; for `batch`, stimuli done, the rate and the time left). They are off
+**Progress bars.** The commands that render or re-encode (`say`, `demo`, `render`, `vcv`,
+`mcgurk`, `continuum`, `degrade`, `batch`) draw a progress bar on stderr, one per stimulus
+being written (frames done of all frames; for `batch`, stimuli done, the rate and the time
+left). They are off
 with `--quiet` and whenever stderr is not a terminal (a pipe, a log file, a batch job), so
 logs stay clean.
 

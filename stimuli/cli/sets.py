@@ -223,7 +223,6 @@ def set_summary(folder: Path, n: int, report: dict, kept: int | None = None) -> 
 
 def _degrade(args) -> int:
     from stimuli.designs.degrade_specs import load_specs, parse_spec
-    from stimuli.designs.degrade_video import degrade_video, equalise_set
 
     specs = (load_specs(args.from_file) if args.from_file else []) + [
         parse_spec(s) for s in args.apply
@@ -236,6 +235,21 @@ def _degrade(args) -> int:
     if len({v.name for v in args.videos}) != len(args.videos):
         raise LipstimError("two input videos share a file name; degrade them into two folders")
     outs = [args.output / v.name for v in args.videos]
+    update, close = progress(args.quiet)
+    try:
+        _degrade_videos(args, specs, outs, update)
+    finally:
+        close()
+    if not args.no_review:
+        return _review_folder(args.output, outs, 0, 0, args.quiet)
+    if not args.quiet:
+        print(f"{len(outs)} videos written to {args.output.resolve()}/")
+    return 0
+
+
+def _degrade_videos(args, specs, outs, update) -> None:
+    from stimuli.designs.degrade_video import degrade_video, equalise_set
+
     if args.equalise:
         target = (None, None)
         if args.equalise_target:
@@ -248,15 +262,12 @@ def _degrade(args) -> int:
             target_rms=target[1],
             per=args.equalise_per,
             condition=args.condition,
+            progress=update,
         )
     else:
         for v, out in zip(args.videos, outs, strict=True):
-            degrade_video(v, out, specs, condition=args.condition)
-    if not args.no_review:
-        return _review_folder(args.output, outs, 0, 0, args.quiet)
-    if not args.quiet:
-        print(f"{len(outs)} videos written to {args.output.resolve()}/")
-    return 0
+            bar = (lambda d, t, name=v.name: update(name, d, t)) if update else None
+            degrade_video(v, out, specs, condition=args.condition, progress=bar)
 
 
 def _equalise_target(text: str) -> tuple[float, float]:

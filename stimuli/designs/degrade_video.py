@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
 
@@ -93,6 +93,7 @@ def degrade_video(
     audio: tuple[np.ndarray, int] | None = None,
     audio_codec: str = "aac",
     source_label: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict:
     """Degrade one video; returns the output's sidecar (also written as ``OUT.json``).
 
@@ -112,6 +113,7 @@ def degrade_video(
         ``flac`` in the MP4; the input sidecar's ``audio`` record is then kept.
     source_label : what ``derived_from.video`` records instead of the input's path relative
         to the output (for an input that is not kept).
+    progress : called as ``progress(frames_done, frames_total)`` after each frame.
     """
     in_mp4, out_mp4 = Path(in_mp4), Path(out_mp4)
     if out_mp4.suffix.lower() != ".mp4":
@@ -156,6 +158,8 @@ def degrade_video(
             lum.append(round(float(luminance(to_linear(out, TRANSFER)).mean()), 6))
             video.write(out)
             count += 1
+            if progress:
+                progress(count, info.frame_count)
     if count != info.frame_count:
         raise LipstimError(
             f"{in_mp4}: decoded {count} frames, the container says {info.frame_count}"
@@ -247,6 +251,7 @@ def equalise_set(
     per: str = "stimulus",
     crf: int | None = None,
     condition: str | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> dict:
     """Equalise mean luminance and RMS contrast across a set of videos.
 
@@ -254,7 +259,8 @@ def equalise_set(
     the averages over the set) with ``equalise``, per stimulus (one mapping per video,
     keeping its changes over time) or per frame.  Outputs go to ``out_dir`` under the same
     names.  Writes ``out_dir/equalisation.json``: the targets, each input's statistics and
-    each output's as measured on the decoded file.  Returns that record.
+    each output's as measured on the decoded file.  Returns that record.  ``progress`` is
+    called as ``progress(video_name, frames_done, frames_total)`` while each video is written.
     """
     out_dir = Path(out_dir)
     videos = [Path(v) for v in videos]
@@ -289,6 +295,7 @@ def equalise_set(
             crf=crf,
             condition=condition,
             source_stats=st if per == "stimulus" else None,
+            progress=(lambda d, t, name=v.name: progress(name, d, t)) if progress else None,
         )
         decoded = (to_linear(f, TRANSFER) for f in iter_frames(out))
         if per == "stimulus":
