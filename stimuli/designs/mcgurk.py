@@ -255,15 +255,7 @@ def _place(pair: Pair, tracks, settings: Settings, speech) -> Placement:
 def _visual_timing(speech, visual_timing: str) -> dict:
     if visual_timing == "default":
         return {"source": "default", "model": "visemes/data/durations.toml"}
-    out = {
-        "source": speech.source,
-        "voice": speech.voice,
-        "retimed_stops": speech.record["retimed_stops"],
-    }
-    for key in ("espeak_version", "wav", "textgrid", "textgrid_sha256"):
-        if key in speech.record:
-            out[key] = speech.record[key]
-    return out
+    return speech.timing_record()
 
 
 @dataclass(frozen=True)

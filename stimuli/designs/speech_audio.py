@@ -125,6 +125,19 @@ class SpeechAudio:
     landmarks: StopLandmarks | None
     record: dict
 
+    def timing_record(self) -> dict:
+        """What a sidecar records about video timed by this speech: source, voice, the stops
+        re-timed, and the engine version or recording files where known."""
+        out = {
+            "source": self.source,
+            "voice": self.voice,
+            "retimed_stops": self.record["retimed_stops"],
+        }
+        for key in ("espeak_version", "wav", "textgrid", "textgrid_sha256"):
+            if key in self.record:
+                out[key] = self.record[key]
+        return out
+
     def anchor(self, which: str) -> float:
         """``"release"`` or ``"onset"``, in seconds."""
         if which not in ANCHORS:

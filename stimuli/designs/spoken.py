@@ -66,16 +66,8 @@ def render_spoken(
 ) -> dict:
     """Render ``text`` timed by its :class:`~stimuli.designs.speech_audio.SpeechAudio`
     ``speech``, with that speech as the audio; returns the sidecar."""
-    timing = {
-        "source": speech.source,
-        "voice": speech.voice,
-        "retimed_stops": speech.record["retimed_stops"],
-    }
-    for key in ("espeak_version", "wav", "textgrid", "textgrid_sha256"):
-        if key in speech.record:
-            timing[key] = speech.record[key]
     return render_timed(
-        text, speech.segments, out, settings, timing=timing, audio=speech.audio,
+        text, speech.segments, out, settings, timing=speech.timing_record(), audio=speech.audio,
         audio_record={"source": speech.source, "speech": speech.record}, face=face,
         progress=progress,
     )  # fmt: skip
