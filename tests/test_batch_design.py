@@ -416,16 +416,19 @@ def test_shipped_example_is_small_complete_and_valid(tmp_path):
     d = load_design(write(tmp_path, text, "example.toml"))
     assert 6 <= len(d.stimuli) <= 12
     assert len({s.id for s in d.stimuli}) == len(d.stimuli)
+    # a VCV x audio-offset experiment, its speech from espeak-ng (no file besides itself)
+    assert data["settings"]["audio"] == "espeak"
+    assert [s.id for s in d.stimuli[:3]] == ["aba_av-100ms", "aba_av0ms", "aba_av100ms"]
     # its commented degradation lines, switched on, are a valid design too
     on = [
         line[2:] if line.startswith(("# degradation =", "# [degradations]", "# blur3", "# mouth",
-                                     '# id = "{vcv}_{view}_{degradation}"'))
-        else "" if line.startswith('id = "{vcv}_{view}"')
+                                     '# id = "{vcv}_av{audio_offset_ms}ms_{degradation}"'))
+        else "" if line.startswith('id = "{vcv}_av{audio_offset_ms}ms"')
         else line
         for line in text.splitlines()
     ]  # fmt: skip
     d = load_design(write(tmp_path, "\n".join(on), "example-degraded.toml"))
-    assert len(d.stimuli) == 3 * 2 * 3 and d.stimuli[1].id == "aba_front_blur3"
+    assert len(d.stimuli) == 3 * 3 * 3 and d.stimuli[1].id == "aba_av-100ms_blur3"
     assert [str(x) for x in d.stimuli[2].degradation] == ["mosaic:block=8"]
 
 
