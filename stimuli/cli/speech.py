@@ -29,6 +29,18 @@ def _reading_options(g, timing_help: str) -> None:
     g.add_argument("--timing", choices=("default", "espeak"), default="default", help=timing_help)
 
 
+def _textgrid_tier_options(g) -> None:
+    """``--tier``, ``--word-tier`` and ``--spn``: how a TextGrid's tiers are read."""
+    g.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
+    g.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
+    g.add_argument(
+        "--spn",
+        choices=("error", "silence"),
+        default=None,
+        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
+    )
+
+
 def add_parsers(sub, common) -> dict:
     """Add ``say``, ``demo``, ``phonemes`` and ``tracks`` to ``sub``; return name -> handler."""
     p = sub.add_parser(
@@ -63,14 +75,7 @@ def add_parsers(sub, common) -> dict:
     g.add_argument(
         "--textgrid", type=Path, help="timing from a Praat TextGrid (with --audio: its recording)"
     )
-    g.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
-    g.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
-    g.add_argument(
-        "--spn",
-        choices=("error", "silence"),
-        default=None,
-        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
-    )
+    _textgrid_tier_options(g)
     g.add_argument("--segments", type=Path, help="timing from a CSV or JSON segment list")
     render_options(p)
     audio_options(p)
@@ -114,14 +119,7 @@ def add_parsers(sub, common) -> dict:
     p.add_argument("--voice", default="en-us", help="espeak-ng voice (en-us; MBROLA: mb-us1)")
     p.add_argument("--audio", type=Path, help="with --timing espeak: write the speech as WAV")
     p.add_argument("--textgrid", type=Path, help="read the timing from a Praat TextGrid")
-    p.add_argument("--tier", help="the TextGrid's phone tier (default: phones)")
-    p.add_argument("--word-tier", help="the TextGrid's word tier (default: words)")
-    p.add_argument(
-        "--spn",
-        choices=("error", "silence"),
-        default=None,
-        help="TextGrid 'spn' (spoken noise) intervals: error (default) or silence",
-    )
+    _textgrid_tier_options(p)
     p.add_argument("--segments", type=Path, help="read the timing from a CSV or JSON list")
     p.add_argument(
         "--visemes",
