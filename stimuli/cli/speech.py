@@ -41,6 +41,26 @@ def _textgrid_tier_options(g) -> None:
     )
 
 
+def _timed_segments(args):
+    """The input's timed segments as the shared reading and TextGrid options ask
+    (:func:`visemes.parse.timed_segments`); espeak-ng's voice defaults to en-us."""
+    from visemes.parse import timed_segments
+
+    return timed_segments(
+        args.input,
+        rate=args.rate,
+        g2p=args.g2p,
+        notation=args.notation,
+        timing=args.timing,
+        voice=args.voice or "en-us",
+        textgrid=args.textgrid,
+        tier=args.tier,
+        word_tier=args.word_tier,
+        spn=args.spn or "error",
+        segments_file=args.segments,
+    )
+
+
 def add_parsers(sub, common) -> dict:
     """Add ``say``, ``demo``, ``phonemes`` and ``tracks`` to ``sub``; return name -> handler."""
     p = sub.add_parser(
@@ -237,21 +257,8 @@ def _say_timed(args, update) -> dict:
     from stimuli.designs.spoken import render_timed
     from stimuli.encode.audio import Audio, read_wav
     from stimuli.encode.files import sha256
-    from visemes.parse import timed_segments
 
-    timed = timed_segments(
-        args.input,
-        rate=args.rate,
-        g2p=args.g2p,
-        notation=args.notation,
-        timing=args.timing,
-        voice=args.voice or "en-us",
-        textgrid=args.textgrid,
-        tier=args.tier,
-        word_tier=args.word_tier,
-        spn=args.spn or "error",
-        segments_file=args.segments,
-    )
+    timed = _timed_segments(args)
     timing = {"source": timed.source, "g2p": args.g2p, "notation": args.notation}
     audio, audio_record = None, None
     if timed.audio is not None:
@@ -317,7 +324,6 @@ examples:
 
 
 def _phonemes(args) -> int:
-    from visemes.parse import timed_segments
 
     for flag, value in (
         ("--tier", args.tier),
@@ -328,19 +334,7 @@ def _phonemes(args) -> int:
             raise LipstimError(f"{flag} applies to --textgrid FILE only")
     if args.audio is not None and args.timing != "espeak":
         raise LipstimError("--audio needs --timing espeak (the other timings make no audio)")
-    timed = timed_segments(
-        args.input,
-        rate=args.rate,
-        g2p=args.g2p,
-        notation=args.notation,
-        timing=args.timing,
-        voice=args.voice,
-        textgrid=args.textgrid,
-        tier=args.tier,
-        word_tier=args.word_tier,
-        spn=args.spn or "error",
-        segments_file=args.segments,
-    )
+    timed = _timed_segments(args)
     if args.audio is not None:
         from visemes.espeak import write_wav
 
