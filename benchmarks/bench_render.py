@@ -59,8 +59,9 @@ def main() -> None:
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.face import load_face
     from stimuli.render.baselines import FloorRenderer, NaiveRenderer
-    from stimuli.render.renderer import FaceRenderer, _normals
+    from stimuli.render.renderer import FaceRenderer
     from stimuli.render.scene import frame_camera, load_lighting, load_view
+    from stimuli.render.vertices import normals as _normals
     from visemes.datafiles import load_table
 
     face = load_face()

@@ -51,6 +51,7 @@ from stimuli.render.scene import (
     load_lighting,
     load_view,
 )
+from stimuli.render.vertices import normals, screen_rect
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
@@ -74,25 +75,6 @@ def check_size(size) -> tuple[int, int]:
             "1920x1080 pixels in all (e.g. 640x480, 1280x720)"
         )
     return width, height
-
-
-def _normals(positions: np.ndarray, corners, operator) -> np.ndarray:
-    """``(N, 3)`` float32 unit vertex normals: area-weighted face normals summed at the
-    corners (``operator``, a sparse vertex x face incidence matrix).  Coordinates are gathered
-    one axis at a time, which is several times faster than gathering (N, 3) rows."""
-    v = np.asarray(positions, dtype=np.float32)
-    x, y, z = (np.ascontiguousarray(v[:, k]) for k in range(3))
-    a, b, c = corners
-    ex1, ey1, ez1 = x[b] - x[a], y[b] - y[a], z[b] - z[a]
-    ex2, ey2, ez2 = x[c] - x[a], y[c] - y[a], z[c] - z[a]
-    fn = np.empty((len(a), 3), np.float32)
-    fn[:, 0] = ey1 * ez2 - ez1 * ey2
-    fn[:, 1] = ez1 * ex2 - ex1 * ez2
-    fn[:, 2] = ex1 * ey2 - ey1 * ex2
-    n = operator @ fn
-    length = np.sqrt(np.einsum("ij,ij->i", n, n))
-    n /= np.where(length > 0, length, 1.0)[:, None]
-    return n
 
 
 class FaceRenderer:
@@ -155,6 +137,7 @@ class FaceRenderer:
         self.camera = camera or frame_camera(
             load_view(view), parts, landmarks or {}, width / height
         )
+        self._view_proj = self.camera.projection(width / height) @ self.camera.view_matrix()
         self.working, self._coded = working_buffer(outputs)
         self._parts = dict(parts)
         self._materials, self._per_pixel, self.materials_record = vertex_materials(
@@ -221,6 +204,8 @@ class FaceRenderer:
             [self._vertex_block(n, np.asarray(self._parts[n].vertices)) for n in names]
         )
         self._last = {n: np.array(self._parts[n].vertices, dtype=np.float64) for n in names}
+        self._bounds = {n: (b[:, :3].min(axis=0), b[:, :3].max(axis=0)) for n, b in
+                        zip(names, np.split(dynamic, starts[1:-1]), strict=True)}  # fmt: skip
 
         self._vao = gl.glGenVertexArrays(1)
         gl.glBindVertexArray(self._vao)
@@ -249,6 +234,7 @@ class FaceRenderer:
             self._textures["decode"] = table_texture(gl, self._coded.inverse)
         self._build_shading()
         self._build_targets()
+        self._calibrate()
 
     def _build_shading(self) -> None:
         self._programs = {}
@@ -269,8 +255,7 @@ class FaceRenderer:
         gl.glUseProgram(prog)
         u = lambda name: gl.glGetUniformLocation(prog, name)  # noqa: E731
         w, h = self.size
-        view_proj = self.camera.projection(w / h) @ self.camera.view_matrix()
-        gl.glUniformMatrix4fv(u("u_view_proj"), 1, gl.GL_TRUE, view_proj.astype(np.float32))
+        gl.glUniformMatrix4fv(u("u_view_proj"), 1, gl.GL_TRUE, self._view_proj.astype(np.float32))
         gl.glUniform3fv(u("u_eye"), 1, np.asarray(self.camera.eye, np.float32))
         gl.glUniform3fv(u("u_ambient"), 1, np.asarray(self.lighting.ambient, np.float32))
         dirs = np.zeros((defines["N_LIGHTS"], 3), np.float32)
@@ -403,7 +388,7 @@ class FaceRenderer:
     def _vertex_block(self, name: str, positions: np.ndarray) -> np.ndarray:
         corners, op = self._topology[name]
         pos32 = positions.astype(np.float32)
-        return np.ascontiguousarray(np.hstack([pos32, _normals(pos32, corners, op)]))
+        return np.ascontiguousarray(np.hstack([pos32, normals(pos32, corners, op)]))
 
     def prepare(self, positions: Mapping[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
         """CPU work for new vertex positions: each changed part's interleaved positions and
@@ -433,6 +418,7 @@ class FaceRenderer:
         for name, block in blocks:
             start = self._ranges[name][0]
             gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
+            self._bounds[name] = (block[:, :3].min(axis=0), block[:, :3].max(axis=0))
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
 
     def upload(self, positions: Mapping[str, np.ndarray]) -> None:
@@ -463,16 +449,24 @@ class FaceRenderer:
             )
         gl.glFlush()
 
-    def _finish(self) -> RenderedFrame:
-        """Resolve and encode every output from the shading pass, and read them back."""
+    def _resolve(self, rect: tuple[int, int, int, int] | None) -> None:
+        """Run every output's resolve-and-encode pass: over ``rect`` (output window
+        coordinates) with the pixels outside it cleared to the background's own result, or
+        over the whole image (None)."""
         gl = self._gl
         w, h = self.size
         gl.glDisable(gl.GL_DEPTH_TEST)
         gl.glBindVertexArray(self._empty_vao)
         gl.glViewport(0, 0, w, h)
-        images, luminance = {}, 0.0
         for i, (o, fbo, prog) in enumerate(self._passes):
             gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
+            if rect is not None:
+                colour, lum = self._outside[i]
+                gl.glClearBufferfv(gl.GL_COLOR, 0, colour)
+                if lum is not None:
+                    gl.glClearBufferfv(gl.GL_COLOR, 1, lum)
+                gl.glEnable(gl.GL_SCISSOR_TEST)
+                gl.glScissor(*rect)
             gl.glUseProgram(prog)
             gl.glActiveTexture(gl.GL_TEXTURE0)
             gl.glBindTexture(*self._source)
@@ -483,17 +477,53 @@ class FaceRenderer:
                 gl.glActiveTexture(gl.GL_TEXTURE2)
                 gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures["decode"])
             gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
-            gl_type, np_type = READ_TYPES[o.dtype]
-            image = np.empty((h, w, 3), np_type)
-            gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0)
-            gl.glReadPixels(0, 0, w, h, gl.GL_RGB, getattr(gl, gl_type), image.ctypes.data)
-            images[o.name] = image
+            gl.glDisable(gl.GL_SCISSOR_TEST)
+
+    def _read(self, index: int, attachment: int, dtype: str, channels: int) -> np.ndarray:
+        gl = self._gl
+        w, h = self.size
+        gl_type, np_type = READ_TYPES[dtype]
+        image = np.empty((h, w, channels) if channels > 1 else (h, w), np_type)
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._passes[index][1])
+        gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0 + attachment)
+        fmt = gl.GL_RGB if channels == 3 else gl.GL_RED
+        gl.glReadPixels(0, 0, w, h, fmt, getattr(gl, gl_type), image.ctypes.data)
+        return image
+
+    def _calibrate(self) -> None:
+        """What every output (and the luminance) holds where nothing is drawn: resolve a
+        frame of background alone once and keep its values, so each frame need only resolve
+        the rectangle its parts can reach and clear the rest to exactly these."""
+        gl = self._gl
+        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._work_fbo)
+        gl.glClearColor(*self._clear)
+        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
+        self._resolve(None)
+        scale = {"uint8": 255.0, "uint16": 65535.0}
+        self._outside = []
+        for i, (o, _, _) in enumerate(self._passes):
+            pixel = self._read(i, 0, o.dtype, 3)[0, 0].astype(np.float64)
+            colour = np.r_[pixel / scale.get(o.dtype, 1.0), 1.0].astype(np.float32)
+            lum = None
             if i == 0:
-                lum = np.empty((h, w), np.float32)
-                gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT1)
-                gl.glReadPixels(0, 0, w, h, gl.GL_RED, gl.GL_FLOAT, lum.ctypes.data)
-                luminance = float(np.mean(lum, dtype=np.float64))
+                lum = np.array([self._read(i, 1, "float32", 1)[0, 0], 0, 0, 0], np.float32)
+            self._outside.append((colour, lum))
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, 0)
+
+    def _finish(self) -> RenderedFrame:
+        """Resolve and encode every output from the shading pass, and read them back."""
+        lo = np.min([b[0] for b in self._bounds.values()], axis=0)
+        hi = np.max([b[1] for b in self._bounds.values()], axis=0)
+        w, h = self.size
+        x, y, rw, rh = screen_rect(self._view_proj, lo, hi, (w, h))
+        # The resolve flips the image (row 0 at the top), so the rectangle flips too.
+        self._resolve((x, h - y - rh, rw, rh))
+        images, luminance = {}, 0.0
+        for i, o in enumerate(o for o, _, _ in self._passes):
+            images[o.name] = self._read(i, 0, o.dtype, 3)
+            if i == 0:
+                luminance = float(np.mean(self._read(i, 1, "float32", 1), dtype=np.float64))
+        self._gl.glBindFramebuffer(self._gl.GL_FRAMEBUFFER, 0)
         return RenderedFrame(images, luminance)
 
     def render_frame(self, positions: Mapping[str, np.ndarray] | None = None) -> RenderedFrame:

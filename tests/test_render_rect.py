@@ -1,0 +1,75 @@
+"""The resolve pass runs only over the rectangle the parts can reach; outside it the outputs
+are cleared to what resolving the background gives.  The result must be the same, byte for
+byte (and the mean luminance to the last bit), as resolving every pixel."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_python
+from stimuli.render.scene import Camera
+from stimuli.render.vertices import screen_rect
+
+
+def test_screen_rect_by_hand():
+    # A camera 100 mm in front of the origin looking down -z, 90 degree field of view: a
+    # point at depth 100 and height y lands at ndc y / 100.
+    cam = Camera((0.0, 0.0, 100.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 90.0, 1.0, 1000.0)
+    vp = cam.projection(1.0) @ cam.view_matrix()
+    # The box x, y in -12.5..12.5 at z = 0 (depth 100): ndc -0.125..0.125 -> pixels
+    # 43.75..56.25 of 100, so pixels 43..56, and one of margin each side: 42..57.
+    assert screen_rect(vp, (-12.5, -12.5, 0), (12.5, 12.5, 0), (100, 100)) == (42, 42, 16, 16)
+    # A box that reaches behind the camera: the whole image.
+    assert screen_rect(vp, (-10, -10, 0), (10, 10, 150), (100, 80)) == (0, 0, 100, 80)
+    # Clipped to the image.
+    assert screen_rect(vp, (0, 0, 0), (500, 500, 0), (100, 100)) == (49, 49, 51, 51)
+
+
+CASE = r"""
+import hashlib, json
+import numpy as np
+import stimuli.render.renderer as R
+from stimuli.encode.colour import output
+from stimuli.face.face import load_face
+from stimuli.render.outputs import LINEAR_FLOAT
+from visemes.datafiles import load_table
+face = load_face()
+table = dict(load_table("stimuli.face", "default").data)
+if FULL:
+    R.screen_rect = lambda vp, lo, hi, size: (0, 0, size[0], size[1])
+out = {}
+for aa in ("msaa4", "ssaa2"):
+    for outs in ([output("v", "bt709", "uint8")],
+                 [output("a", "srgb", "uint16"), LINEAR_FLOAT]):
+        with R.FaceRenderer(face.parts, size=(160, 120), antialias=aa, outputs=outs,
+                            landmarks=face.landmarks, face_table=table) as r:
+            h, lums = hashlib.sha256(), []
+            frames = r.render_sequence(face.pose({"jaw_deg": j}) for j in (0.0, 18.0))
+            for f in frames:
+                for k in sorted(f.images):
+                    h.update(f.images[k].tobytes())
+                lums.append(f.mean_luminance.hex())
+            lo = np.min([b[0] for b in r._bounds.values()], axis=0)
+            hi = np.max([b[1] for b in r._bounds.values()], axis=0)
+            x, y, w, hh = R.screen_rect(r._view_proj, lo, hi, r.size)
+            out[aa + str(len(outs))] = [h.hexdigest(), lums, w * hh / (160 * 120)]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.render
+def test_rect_resolve_equals_full_resolve():
+    got = {}
+    for full in (False, True):
+        p = run_python(CASE.replace("FULL", str(full)))
+        assert p.returncode == 0, p.stderr[-2000:]
+        got[full] = json.loads(p.stdout.strip().splitlines()[-1])
+    for key, (digest, lums, fraction) in got[False].items():
+        assert digest == got[True][key][0], key
+        assert lums == got[True][key][1], key
+        # The optimisation engages: the front view's rectangle is about half the image.
+        assert 0.2 < fraction < 0.7, (key, fraction)
+        assert np.isclose(got[True][key][2], 1.0)
