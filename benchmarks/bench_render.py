@@ -7,9 +7,12 @@ the same mesh, the same camera and the same machine, in one run.
 Rows (per size):
 
 * ``lipstim msaa4`` / ``lipstim ssaa2``: the product path for video (Blinn-Phong, linear-light
-  resolve, BT.709 encode and luminance on the GPU, RGB8 readback);
+  resolve, BT.709 encode and luminance on the GPU, RGB8 readback), with the default level of
+  detail (``reduced``: fewer triangles drawn where the skin is flat, :mod:`stimuli.render.detail`);
+  ``lipstim msaa4 full`` draws every triangle;
 * ``floor msaa4``: the least a renderer of this mesh can do per frame (a Lambert program, one
-  buffer update, blit resolve, RGB8 readback; :class:`stimuli.render.baselines.FloorRenderer`);
+  buffer update, blit resolve, RGB8 readback; :class:`stimuli.render.baselines.FloorRenderer`),
+  on every triangle; ``floor msaa4 reduced`` on the triangles lipstim's reduced level draws;
 * ``naive msaa4``: pyrender used directly (a new Mesh every frame, PBR shader, colour and depth
   readback; :class:`stimuli.render.baselines.NaiveRenderer`).
 
@@ -50,11 +53,16 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--sizes", default="640x480,1280x720")
     ap.add_argument("--gl", default=None)
-    ap.add_argument("--rows", default="lipstim-msaa4,lipstim-ssaa2,floor-msaa4,naive-msaa4")
+    ap.add_argument(
+        "--rows",
+        default="lipstim-msaa4,lipstim-msaa4-full,lipstim-ssaa2,floor-msaa4,floor-msaa4-reduced,"
+        "naive-msaa4",
+    )
     args = ap.parse_args()
 
     import numpy as np
 
+    from stimuli.designs.stimulus import reference_poses
     from stimuli.encode.colour import output
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.face import load_face
@@ -88,6 +96,8 @@ def main() -> None:
         shape=(n_verts, len(all_faces)),
     )  # fmt: skip
     rows = args.rows.split(",")
+    refs = reference_poses(face)
+    starts = np.cumsum([0] + [len(face.parts[n].vertices) for n in names])
     ms = lambda xs: 1000 * statistics.median(xs)  # noqa: E731
 
     print(f"machine   {machine()}")
@@ -98,17 +108,28 @@ def main() -> None:
         size = (width, height)
         video = [output("video", "bt709", "uint8")]
         made = {}
+        drawn = {}
         for row in rows:
-            kind, aa = row.split("-")
+            kind, aa, *level = row.split("-")
             if kind == "lipstim":
                 made[row] = FaceRenderer(face.parts, size=size, backend=args.gl, antialias=aa,
                                          outputs=video, landmarks=face.landmarks,
-                                         face_table=table)  # fmt: skip
+                                         face_table=table, detail=(level or ["reduced"])[0],
+                                         reference_poses=refs)  # fmt: skip
+                drawn[row] = sum(len(f) for f in made[row]._drawn.values())
+                if not level:  # the reduced triangles, for the floor's second row
+                    reduced = np.vstack([made[row]._drawn[n] + starts[i] for i, n in
+                                         enumerate(names)])  # fmt: skip
         camera = frame_camera(load_view("front"), face.parts, face.landmarks, width / height)
         if "floor-msaa4" in rows:
             made["floor-msaa4"] = FloorRenderer(all_faces, n_verts, camera, size, args.gl)
+            drawn["floor-msaa4"] = len(all_faces)
+        if "floor-msaa4-reduced" in rows:
+            made["floor-msaa4-reduced"] = FloorRenderer(reduced, n_verts, camera, size, args.gl)
+            drawn["floor-msaa4-reduced"] = len(reduced)
         if "naive-msaa4" in rows:  # last: pyrender's teardown ends the EGL display
             made["naive-msaa4"] = NaiveRenderer(face.parts, camera, load_lighting(), size, args.gl)
+            drawn["naive-msaa4"] = len(all_faces)
         backend = next(iter(made.values())).backend
         gl_name = next(r for r in made.values() if hasattr(r, "gl_renderer")).gl_renderer
         print(f"\n{width}x{height}   {backend}: {gl_name}")
@@ -166,18 +187,20 @@ def main() -> None:
                 results[row].append(
                     (ms(t_pose), ms(t_norm), ms(t_render), 1000 * t_encode, 1000 * e2e, 1000 * cpu)
                 )
-        print(f"{'row':<15} {'pose':>6} {'normals':>8} {'render':>7} {'encode':>7} "
+        print(f"{'row':<20} {'tris':>6} {'pose':>6} {'normals':>8} {'render':>7} {'encode':>7} "
               f"{'e2e ms':>7} {'e2e fps':>8} {'cpu ms':>7}")  # fmt: skip
         best = {}
         for row in rows:
             b = min(results[row], key=lambda x: x[4])
             best[row] = b
-            print(f"{row:<15} {b[0]:6.2f} {b[1]:8.2f} {b[2]:7.2f} {b[3]:7.2f} {b[4]:7.2f} "
-                  f"{1000 / b[4]:8.1f} {b[5]:7.2f}")  # fmt: skip
-        if "floor-msaa4" in best and "lipstim-msaa4" in best:
-            f, m = best["floor-msaa4"], best["lipstim-msaa4"]
-            print(f"lipstim msaa4 / floor: render {m[2] / f[2]:.2f}x, normals+render "
-                  f"{(m[1] + m[2]) / (f[1] + f[2]):.2f}x, e2e {m[4] / f[4]:.2f}x")  # fmt: skip
+            print(f"{row:<20} {drawn[row]:6d} {b[0]:6.2f} {b[1]:8.2f} {b[2]:7.2f} {b[3]:7.2f} "
+                  f"{b[4]:7.2f} {1000 / b[4]:8.1f} {b[5]:7.2f}")  # fmt: skip
+        for lip, floor in (("lipstim-msaa4", "floor-msaa4"), ("lipstim-msaa4", "floor-msaa4-reduced"),
+                           ("lipstim-msaa4-full", "floor-msaa4")):  # fmt: skip
+            if floor in best and lip in best:
+                f, m = best[floor], best[lip]
+                print(f"{lip} / {floor}: render {m[2] / f[2]:.2f}x, normals+render "
+                      f"{(m[1] + m[2]) / (f[1] + f[2]):.2f}x, e2e {m[4] / f[4]:.2f}x")  # fmt: skip
         if "naive-msaa4" in best and "lipstim-msaa4" in best:
             n, m = best["naive-msaa4"], best["lipstim-msaa4"]
             print(f"naive / lipstim msaa4: normals+render {(n[1] + n[2]) / (m[1] + m[2]):.1f}x, "

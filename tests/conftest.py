@@ -12,6 +12,26 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_configure(config):
+    """One level-of-detail cache for the whole run (inherited by every subprocess), outside
+    the user's own: each run computes its reductions afresh and leaves ~/.cache alone."""
+    if "LIPSTIM_CACHE" not in os.environ:
+        import tempfile
+
+        os.environ["LIPSTIM_CACHE"] = config._lipstim_cache = tempfile.mkdtemp(
+            prefix="lipstim-test-cache-"
+        )
+
+
+def pytest_unconfigure(config):
+    made = getattr(config, "_lipstim_cache", None)
+    if made:
+        import shutil
+
+        shutil.rmtree(made, ignore_errors=True)
+        os.environ.pop("LIPSTIM_CACHE", None)
+
+
 def run_lipstim(*args, env=None, timeout=300) -> subprocess.CompletedProcess:
     """Run ``python -m stimuli ARGS`` in a fresh process (its own OpenGL platform)."""
     full_env = {k: v for k, v in os.environ.items() if k not in ("PYOPENGL_PLATFORM",)}

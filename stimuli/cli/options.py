@@ -44,6 +44,13 @@ def render_options(p: argparse.ArgumentParser) -> None:
         help="ssaa2: 2x2 supersampling, byte-reproducible (default); msaa4: 4x multisampling",
     )
     g.add_argument(
+        "--detail",
+        choices=("reduced", "full"),
+        default="reduced",
+        help="triangles drawn: reduced (default; flat, evenly coloured skin away from the "
+        "mouth drawn with fewer triangles, within half a pixel) or full (every triangle)",
+    )
+    g.add_argument(
         "--lighting", default="studio", help="lighting preset: studio or flat (default studio)"
     )
     g.add_argument(
@@ -169,6 +176,7 @@ def settings(args):
         crf=args.crf,
         gl=args.gl,
         antialias=args.antialias,
+        detail=args.detail,
         lighting=args.lighting,
         background=args.background,
         exposure=args.exposure,

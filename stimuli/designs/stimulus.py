@@ -38,6 +38,7 @@ from stimuli.encode.ffmpeg import VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import Face, load_face
+from stimuli.render.detail import load_detail, reference_pose_values
 from stimuli.render.outputs import RenderedFrame
 from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
 from stimuli.render.scene import load_background, load_lighting, load_view
@@ -72,6 +73,7 @@ class Settings:
     preset: str = "medium"
     gl: str | None = None
     antialias: str = "ssaa2"
+    detail: str = "reduced"
     lighting: str = "studio"
     background: str = "grey18"
     exposure: float = 1.0
@@ -176,6 +178,7 @@ def check_settings(s: Settings) -> None:
             f"unknown anti-aliasing '{s.antialias}'; valid: {', '.join(ANTIALIASING)}"
         )
     load_view(s.view)
+    load_detail(s.detail)
     load_lighting(s.lighting)
     load_background(s.background)
 
@@ -199,7 +202,15 @@ def make_renderer(face: Face, s: Settings, outputs, exposure: float | None = Non
         background=s.background,
         exposure=s.exposure if exposure is None else exposure,
         face_table=face_table(s),
+        detail=s.detail,
+        reference_poses=reference_poses(face) if load_detail(s.detail).reduce else (),
     )
+
+
+def reference_poses(face: Face) -> list[dict[str, np.ndarray]]:
+    """The face posed in the level-of-detail reference poses
+    (``stimuli/render/data/detail.toml``): the extremes the reduced mesh must hold in."""
+    return [face.pose(values) for values in reference_pose_values(face.channels)]
 
 
 def render_frames(

@@ -28,6 +28,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 import numpy as np
 
 from stimuli.render import shaders
+from stimuli.render.detail import ALGORITHM, Detail, drawn_faces, load_detail
 from stimuli.render.materials import vertex_materials
 from stimuli.render.outputs import (
     LINEAR_FLOAT,
@@ -51,6 +52,7 @@ from stimuli.render.scene import (
     load_lighting,
     load_view,
 )
+from stimuli.render.targets import colour_texture, framebuffer, renderbuffer
 from stimuli.render.vertices import normals, screen_rect
 from visemes.errors import LipstimError
 
@@ -96,6 +98,12 @@ class FaceRenderer:
         ``backgrounds.toml``), or a :class:`Lighting` / an RGB triple.
     exposure : linear gain on everything drawn, background included.
     face_table : the face's TOML data, for its skin/lips colours and material overrides.
+    detail : a level-of-detail preset name (``"full"``, ``"reduced"``;
+        ``stimuli/render/data/detail.toml``) or a :class:`Detail`: how many triangles are
+        drawn (:mod:`stimuli.render.detail`).  The positions, normals and measures are
+        always the full mesh's.
+    reference_poses : the poses the reduction must hold in (part name -> (N, 3) mm each;
+        the rest pose is always included); give the extremes the stimulus can reach.
     """
 
     def __init__(
@@ -112,6 +120,8 @@ class FaceRenderer:
         background: str | Sequence[float] = "grey18",
         exposure: float = 1.0,
         face_table: Mapping | None = None,
+        detail: str | Detail = "full",
+        reference_poses: Sequence[Mapping[str, np.ndarray]] = (),
     ):
         width, height = check_size(size)
         if antialias not in ANTIALIASING:
@@ -143,6 +153,13 @@ class FaceRenderer:
         self._materials, self._per_pixel, self.materials_record = vertex_materials(
             parts, face_table
         )
+        self.detail = detail if isinstance(detail, Detail) else load_detail(detail)
+        target = np.asarray(self.camera.target) - np.asarray(self.camera.eye)
+        self.mm_per_px = float(
+            2.0 * np.linalg.norm(target) * np.tan(np.radians(self.camera.yfov_deg) / 2) / height
+        )
+        self._drawn = drawn_faces(self._parts, reference_poses, self._materials,
+                                  landmarks or {}, self.detail, self.mm_per_px)  # fmt: skip
 
         _, self.backend = import_pyrender(backend)
         from OpenGL import GL
@@ -186,12 +203,12 @@ class FaceRenderer:
             [i for i, n in enumerate(names) if n in self._per_pixel],
         )
         chunks = [
-            np.asarray(self._parts[names[i]].faces, dtype=np.uint32).reshape(-1) + starts[i]
+            np.asarray(self._drawn[names[i]], dtype=np.uint32).reshape(-1) + starts[i]
             for group in groups
             for i in group
         ]
         indices = np.concatenate(chunks).astype(np.uint32)
-        n_vertex_lit = sum(self._parts[names[i]].faces.size for i in groups[0])
+        n_vertex_lit = sum(self._drawn[names[i]].size for i in groups[0])
         self._draws = [(False, 0, n_vertex_lit), (True, n_vertex_lit, len(indices) - n_vertex_lit)]
         self._draws = [d for d in self._draws if d[2] > 0]
         static = np.hstack(
@@ -270,50 +287,6 @@ class FaceRenderer:
         gl.glUseProgram(0)
         return prog
 
-    def _renderbuffer(self, fmt, samples: int, w: int, h: int) -> int:
-        gl = self._gl
-        rb = gl.glGenRenderbuffers(1)
-        gl.glBindRenderbuffer(gl.GL_RENDERBUFFER, rb)
-        if samples:
-            gl.glRenderbufferStorageMultisample(gl.GL_RENDERBUFFER, samples, fmt, w, h)
-        else:
-            gl.glRenderbufferStorage(gl.GL_RENDERBUFFER, fmt, w, h)
-        return rb
-
-    def _texture2d(self, fmt, w: int, h: int) -> int:
-        gl = self._gl
-        tex = gl.glGenTextures(1)
-        gl.glBindTexture(gl.GL_TEXTURE_2D, tex)
-        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MIN_FILTER, gl.GL_NEAREST)
-        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MAG_FILTER, gl.GL_NEAREST)
-        gl.glTexParameteri(gl.GL_TEXTURE_2D, gl.GL_TEXTURE_MAX_LEVEL, 0)
-        gl.glTexImage2D(gl.GL_TEXTURE_2D, 0, fmt, w, h, 0, gl.GL_RGBA, gl.GL_FLOAT, None)
-        return tex
-
-    def _framebuffer(self, colours: list[tuple[int, int, int]], depth: int | None = None) -> int:
-        """A framebuffer with ``(attachment kind, target, name)`` colour attachments."""
-        gl = self._gl
-        fbo = gl.glGenFramebuffers(1)
-        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
-        for i, (kind, target, name) in enumerate(colours):
-            point = gl.GL_COLOR_ATTACHMENT0 + i
-            if kind == "rb":
-                gl.glFramebufferRenderbuffer(gl.GL_FRAMEBUFFER, point, gl.GL_RENDERBUFFER, name)
-            else:
-                gl.glFramebufferTexture2D(gl.GL_FRAMEBUFFER, point, target, name, 0)
-        if depth is not None:
-            gl.glFramebufferRenderbuffer(
-                gl.GL_FRAMEBUFFER, gl.GL_DEPTH_ATTACHMENT, gl.GL_RENDERBUFFER, depth
-            )
-        gl.glDrawBuffers(len(colours), [gl.GL_COLOR_ATTACHMENT0 + i for i in range(len(colours))])
-        status = gl.glCheckFramebufferStatus(gl.GL_FRAMEBUFFER)
-        if status != gl.GL_FRAMEBUFFER_COMPLETE:
-            raise LipstimError(
-                f"OpenGL framebuffer incomplete (status 0x{int(status):x}) on {self.backend}; "
-                "run lipstim doctor"
-            )
-        return fbo
-
     def _build_targets(self) -> None:
         gl = self._gl
         w, h = self.size
@@ -321,17 +294,11 @@ class FaceRenderer:
         fmt = {"rgba8": gl.GL_RGBA8, "rgba16f": gl.GL_RGBA16F, "rgba32f": gl.GL_RGBA32F}[
             self.working.split()[0]
         ]
-        tex = gl.glGenTextures(1)
-        if samples:
-            target = gl.GL_TEXTURE_2D_MULTISAMPLE
-            gl.glBindTexture(target, tex)
-            gl.glTexImage2DMultisample(target, samples, fmt, w * k, h * k, gl.GL_TRUE)
-        else:
-            target = gl.GL_TEXTURE_2D
-            tex = self._texture2d(fmt, w * k, h * k)
-        self._source = (target, tex)
-        depth = self._renderbuffer(gl.GL_DEPTH_COMPONENT24, samples, w * k, h * k)
-        self._work_fbo = self._framebuffer([("tex", target, tex)], depth)
+        # One working buffer: drawing frame n + 1 into a second one while frame n resolves
+        # was measured slower on llvmpipe (two cores shared by three busy threads).
+        depth = renderbuffer(gl, gl.GL_DEPTH_COMPONENT24, samples, w * k, h * k)
+        self._source = colour_texture(gl, fmt, samples, w * k, h * k)
+        self._work_fbo = framebuffer(gl, [("tex", *self._source)], depth, self.backend)
         out_fmt = {
             "uint8": gl.GL_RGBA8,
             "uint16": gl.GL_RGBA16,
@@ -340,10 +307,10 @@ class FaceRenderer:
         }
         self._passes = []
         for i, o in enumerate(self.outputs):
-            attachments = [("rb", None, self._renderbuffer(out_fmt[o.dtype], 0, w, h))]
+            attachments = [("rb", None, renderbuffer(gl, out_fmt[o.dtype], 0, w, h))]
             if i == 0:
-                attachments.append(("rb", None, self._renderbuffer(gl.GL_R32F, 0, w, h)))
-            fbo = self._framebuffer(attachments)
+                attachments.append(("rb", None, renderbuffer(gl, gl.GL_R32F, 0, w, h)))
+            fbo = framebuffer(gl, attachments, None, self.backend)
             defines = {"SAMPLES": max(samples, 1), "SCALE": k}
             if self._coded is not None:
                 defines["CODED_SOURCE"] = True
@@ -510,14 +477,17 @@ class FaceRenderer:
             self._outside.append((colour, lum))
         gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, 0)
 
-    def _finish(self) -> RenderedFrame:
-        """Resolve and encode every output from the shading pass, and read them back."""
+    def _rect(self) -> tuple[int, int, int, int]:
+        """The output rectangle the parts as last sent can reach (output window coordinates;
+        the resolve flips the image, row 0 at the top, so the rectangle flips too)."""
         lo = np.min([b[0] for b in self._bounds.values()], axis=0)
         hi = np.max([b[1] for b in self._bounds.values()], axis=0)
         w, h = self.size
         x, y, rw, rh = screen_rect(self._view_proj, lo, hi, (w, h))
-        # The resolve flips the image (row 0 at the top), so the rectangle flips too.
-        self._resolve((x, h - y - rh, rw, rh))
+        return x, h - y - rh, rw, rh
+
+    def _read_outputs(self) -> RenderedFrame:
+        """Read back every output (and the mean luminance) of the last resolve."""
         images, luminance = {}, 0.0
         for i, o in enumerate(o for o, _, _ in self._passes):
             images[o.name] = self._read(i, 0, o.dtype, 3)
@@ -537,7 +507,8 @@ class FaceRenderer:
         self._platform.make_current()
         self._send(self.prepare(positions or {}))
         self._draw()
-        return self._finish()
+        self._resolve(self._rect())
+        return self._read_outputs()
 
     def render_sequence(
         self, frames: Iterable[Mapping[str, np.ndarray]]
@@ -558,7 +529,8 @@ class FaceRenderer:
                 nxt = next(it, None)
                 blocks = self.prepare(nxt) if nxt is not None else None
                 self._platform.make_current()
-                yield self._finish()
+                self._resolve(self._rect())
+                yield self._read_outputs()
         finally:
             for name, _ in blocks or ():  # prepared but never sent: force the next upload
                 self._last[name] = np.full_like(self._last[name], np.nan)
@@ -584,6 +556,13 @@ class FaceRenderer:
             "background": {"preset": self.background_name, "linear_rgb": list(self.background)},
             "exposure": self.exposure,
             "materials": self.materials_record,
+            "detail": {
+                **self.detail.as_dict(),
+                "algorithm": ALGORITHM if self.detail.reduce else None,
+                "mm_per_px": round(self.mm_per_px, 6),
+                "triangles": {n: int(len(p.faces)) for n, p in self._parts.items()},
+                "triangles_drawn": {n: int(len(f)) for n, f in self._drawn.items()},
+            },
             "width": self.size[0],
             "height": self.size[1],
             "outputs": {o.name: {"transfer": o.transfer, "dtype": o.dtype} for o in self.outputs},
