@@ -11,21 +11,25 @@ import pytest
 
 from conftest import run_python
 from stimuli.render.scene import Camera
-from stimuli.render.vertices import screen_rect
+from stimuli.render.vertices import ndc_bounds, pixel_rect
 
 
-def test_screen_rect_by_hand():
+def test_rectangle_by_hand():
     # A camera 100 mm in front of the origin looking down -z, 90 degree field of view: a
     # point at depth 100 and height y lands at ndc y / 100.
     cam = Camera((0.0, 0.0, 100.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 90.0, 1.0, 1000.0)
     vp = cam.projection(1.0) @ cam.view_matrix()
-    # The box x, y in -12.5..12.5 at z = 0 (depth 100): ndc -0.125..0.125 -> pixels
-    # 43.75..56.25 of 100, so pixels 43..56, and one of margin each side: 42..57.
-    assert screen_rect(vp, (-12.5, -12.5, 0), (12.5, 12.5, 0), (100, 100)) == (42, 42, 16, 16)
-    # A box that reaches behind the camera: the whole image.
-    assert screen_rect(vp, (-10, -10, 0), (10, 10, 150), (100, 80)) == (0, 0, 100, 80)
-    # Clipped to the image.
-    assert screen_rect(vp, (0, 0, 0), (500, 500, 0), (100, 100)) == (49, 49, 51, 51)
+    square = [[-12.5, -12.5, 0.0], [12.5, 12.5, 0.0], [12.5, -12.5, 0.0]]
+    assert ndc_bounds(vp, square) == pytest.approx((-0.125, 0.125, -0.125, 0.125))
+    # ndc -0.125..0.125 -> pixels 43.75..56.25 of 100, so pixels 43..56, and one of margin
+    # each side: 42..57.
+    assert pixel_rect((-0.125, 0.125, -0.125, 0.125), (100, 100)) == (42, 42, 16, 16)
+    # A point behind the camera: no bound, the whole image.
+    assert ndc_bounds(vp, [*square, [0.0, 0.0, 150.0]]) is None
+    assert pixel_rect(None, (100, 80)) == (0, 0, 100, 80)
+    # Clipped to the image; nothing in view: an empty rectangle.
+    assert pixel_rect((0.0, 9.0, 0.0, 9.0), (100, 100)) == (49, 49, 51, 51)
+    assert pixel_rect((2.0, 3.0, 0.0, 0.5), (100, 100)) == (0, 0, 0, 0)
 
 
 CASE = r"""
@@ -39,7 +43,7 @@ from visemes.datafiles import load_table
 face = load_face()
 table = dict(load_table("stimuli.face", "default").data)
 if FULL:
-    R.screen_rect = lambda vp, lo, hi, size: (0, 0, size[0], size[1])
+    R.pixel_rect = lambda bounds, size: (0, 0, size[0], size[1])
 out = {}
 for aa in ("msaa4", "ssaa2"):
     for outs in ([output("v", "bt709", "uint8")],
@@ -52,9 +56,7 @@ for aa in ("msaa4", "ssaa2"):
                 for k in sorted(f.images):
                     h.update(f.images[k].tobytes())
                 lums.append(f.mean_luminance.hex())
-            lo = np.min([b[0] for b in r._bounds.values()], axis=0)
-            hi = np.max([b[1] for b in r._bounds.values()], axis=0)
-            x, y, w, hh = R.screen_rect(r._view_proj, lo, hi, r.size)
+            x, y, w, hh = r._rect()
             out[aa + str(len(outs))] = [h.hexdigest(), lums, w * hh / (160 * 120)]
 print(json.dumps(out))
 """
@@ -70,6 +72,6 @@ def test_rect_resolve_equals_full_resolve():
     for key, (digest, lums, fraction) in got[False].items():
         assert digest == got[True][key][0], key
         assert lums == got[True][key][1], key
-        # The optimisation engages: the front view's rectangle is about half the image.
-        assert 0.2 < fraction < 0.7, (key, fraction)
+        # The optimisation engages: the front view's rectangle is about a third of the image.
+        assert 0.2 < fraction < 0.5, (key, fraction)
         assert np.isclose(got[True][key][2], 1.0)

@@ -53,7 +53,7 @@ from stimuli.render.scene import (
     load_view,
 )
 from stimuli.render.targets import colour_texture, framebuffer, renderbuffer
-from stimuli.render.vertices import normals, screen_rect
+from stimuli.render.vertices import ndc_bounds, normals, pixel_rect
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
@@ -221,7 +221,7 @@ class FaceRenderer:
             [self._vertex_block(n, np.asarray(self._parts[n].vertices)) for n in names]
         )
         self._last = {n: np.array(self._parts[n].vertices, dtype=np.float64) for n in names}
-        self._bounds = {n: (b[:, :3].min(axis=0), b[:, :3].max(axis=0)) for n, b in
+        self._bounds = {n: ndc_bounds(self._view_proj, b[:, :3]) for n, b in
                         zip(names, np.split(dynamic, starts[1:-1]), strict=True)}  # fmt: skip
 
         self._vao = gl.glGenVertexArrays(1)
@@ -354,12 +354,13 @@ class FaceRenderer:
     # --- per frame ------------------------------------------------------------------------
     def _vertex_block(self, name: str, positions: np.ndarray) -> np.ndarray:
         corners, op = self._topology[name]
-        pos32 = positions.astype(np.float32)
+        pos32 = np.asarray(positions, dtype=np.float32)
         return np.ascontiguousarray(np.hstack([pos32, normals(pos32, corners, op)]))
 
-    def prepare(self, positions: Mapping[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
+    def prepare(self, positions: Mapping[str, np.ndarray]) -> list[tuple]:
         """CPU work for new vertex positions: each changed part's interleaved positions and
-        normals.  Parts whose positions equal their last upload are left out."""
+        normals, and the screen bounds of its vertices.  Parts whose positions equal their
+        last upload are left out."""
         blocks = []
         for name, pos in positions.items():
             part = self._parts.get(name)
@@ -373,19 +374,21 @@ class FaceRenderer:
             if np.array_equal(pos, self._last[name]):
                 continue  # unchanged since the last upload: nothing to send
             self._last[name] = pos.copy()
-            blocks.append((name, self._vertex_block(name, pos)))
+            pos32 = pos.astype(np.float32)
+            blocks.append((name, self._vertex_block(name, pos32),
+                           ndc_bounds(self._view_proj, pos32)))  # fmt: skip
         return blocks
 
-    def _send(self, blocks: list[tuple[str, np.ndarray]]) -> None:
+    def _send(self, blocks: list[tuple]) -> None:
         """Overwrite the prepared parts' ranges of the vertex buffer in place."""
         if not blocks:
             return
         gl = self._gl
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
-        for name, block in blocks:
+        for name, block, bounds in blocks:
             start = self._ranges[name][0]
             gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
-            self._bounds[name] = (block[:, :3].min(axis=0), block[:, :3].max(axis=0))
+            self._bounds[name] = bounds
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
 
     def upload(self, positions: Mapping[str, np.ndarray]) -> None:
@@ -480,10 +483,13 @@ class FaceRenderer:
     def _rect(self) -> tuple[int, int, int, int]:
         """The output rectangle the parts as last sent can reach (output window coordinates;
         the resolve flips the image, row 0 at the top, so the rectangle flips too)."""
-        lo = np.min([b[0] for b in self._bounds.values()], axis=0)
-        hi = np.max([b[1] for b in self._bounds.values()], axis=0)
+        parts = list(self._bounds.values())
+        bounds = None
+        if all(b is not None for b in parts):
+            bounds = (min(b[0] for b in parts), max(b[1] for b in parts),
+                      min(b[2] for b in parts), max(b[3] for b in parts))  # fmt: skip
         w, h = self.size
-        x, y, rw, rh = screen_rect(self._view_proj, lo, hi, (w, h))
+        x, y, rw, rh = pixel_rect(bounds, (w, h))
         return x, h - y - rh, rw, rh
 
     def _read_outputs(self) -> RenderedFrame:
@@ -532,7 +538,7 @@ class FaceRenderer:
                 self._resolve(self._rect())
                 yield self._read_outputs()
         finally:
-            for name, _ in blocks or ():  # prepared but never sent: force the next upload
+            for name, *_ in blocks or ():  # prepared but never sent: force the next upload
                 self._last[name] = np.full_like(self._last[name], np.nan)
 
     def render(self, positions: Mapping[str, np.ndarray] | None = None) -> np.ndarray:

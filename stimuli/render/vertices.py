@@ -1,5 +1,5 @@
 """Per-frame CPU work on vertex data for the renderer (no OpenGL here): smooth normals, and
-the screen rectangle the drawn parts can cover."""
+the screen rectangle the drawn parts can touch."""
 
 from __future__ import annotations
 
@@ -27,27 +27,35 @@ def normals(positions: np.ndarray, corners, operator) -> np.ndarray:
     return n
 
 
-def screen_rect(view_proj: np.ndarray, lo, hi, size) -> tuple[int, int, int, int]:
-    """The pixels (``x, y, width, height``, OpenGL window coordinates: row 0 at the bottom)
-    that anything inside the box ``lo``..``hi`` (mm, 3 each) can touch, a pixel of margin on
-    every side, clipped to ``size``; the whole image when the box reaches behind the camera.
+def ndc_bounds(view_proj: np.ndarray, positions: np.ndarray):
+    """``(x_min, x_max, y_min, y_max)`` of ``positions`` (N, 3) mm in normalised device
+    coordinates, or None when any point lies behind the camera (then nothing is bounded).
+    A triangle projects inside the hull of its projected corners, so these bound every pixel
+    the triangles on these vertices can touch."""
+    # float32 is ample: its rounding moves a point by well under a thousandth of a pixel,
+    # and the rectangle has a pixel of margin.
+    m = np.asarray(view_proj, dtype=np.float64)[[0, 1, 3]].astype(np.float32)
+    p = np.ascontiguousarray(positions, dtype=np.float32)
+    clip = p @ m[:, :3].T + m[:, 3]
+    w = clip[:, 2]
+    if len(w) == 0 or not np.all(w > 1e-6):
+        return None
+    x, y = clip[:, 0] / w, clip[:, 1] / w
+    return float(x.min()), float(x.max()), float(y.min()), float(y.max())
 
-    The eight corners of the box are projected: a point inside a box projects inside the
-    hull of the box's projected corners when all of them lie in front of the camera."""
+
+def pixel_rect(bounds, size) -> tuple[int, int, int, int]:
+    """The pixels (``x, y, width, height``, OpenGL window coordinates: row 0 at the bottom)
+    inside NDC ``bounds`` (from :func:`ndc_bounds`; None: the whole image), one pixel of
+    margin on every side, clipped to ``size``."""
     w, h = size
-    corners = np.array(
-        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    clip = corners @ np.asarray(view_proj, dtype=np.float64).T
-    if not np.all(clip[:, 3] > 1e-6):
+    if bounds is None:
         return 0, 0, w, h
-    ndc = clip[:, :2] / clip[:, 3:4]
-    px = (ndc[:, 0] * 0.5 + 0.5) * w
-    py = (ndc[:, 1] * 0.5 + 0.5) * h
-    x0 = max(0, math.floor(px.min()) - 1)
-    y0 = max(0, math.floor(py.min()) - 1)
-    x1 = min(w, math.ceil(px.max()) + 1)
-    y1 = min(h, math.ceil(py.max()) + 1)
+    x_lo, x_hi, y_lo, y_hi = bounds
+    x0 = max(0, math.floor((x_lo * 0.5 + 0.5) * w) - 1)
+    x1 = min(w, math.ceil((x_hi * 0.5 + 0.5) * w) + 1)
+    y0 = max(0, math.floor((y_lo * 0.5 + 0.5) * h) - 1)
+    y1 = min(h, math.ceil((y_hi * 0.5 + 0.5) * h) + 1)
     if x1 <= x0 or y1 <= y0:
         return 0, 0, 0, 0
     return x0, y0, x1 - x0, y1 - y0
