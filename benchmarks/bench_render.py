@@ -96,6 +96,10 @@ def main() -> None:
         shape=(n_verts, len(all_faces)),
     )  # fmt: skip
     rows = args.rows.split(",")
+    if "floor-msaa4-reduced" in rows and not any(r.count("-") == 1 and r.startswith("lipstim")
+                                                for r in rows):  # fmt: skip
+        raise SystemExit("floor-msaa4-reduced draws a lipstim row's reduced triangles: "
+                         "add lipstim-msaa4 or lipstim-ssaa2 to --rows")  # fmt: skip
     refs = reference_poses(face)
     starts = np.cumsum([0] + [len(face.parts[n].vertices) for n in names])
     ms = lambda xs: 1000 * statistics.median(xs)  # noqa: E731

@@ -25,6 +25,7 @@ from stimuli.render.pyrender_adapter import (
     release_context,
 )
 from stimuli.render.scene import Camera, Lighting
+from stimuli.render.targets import framebuffer, renderbuffer
 
 FLOOR_VS = """#version 330 core
 layout(location = 0) in vec3 a_position;
@@ -77,28 +78,13 @@ class FloorRenderer:
         gl.glBufferData(gl.GL_ELEMENT_ARRAY_BUFFER, indices.nbytes, indices, gl.GL_STATIC_DRAW)
         gl.glBindVertexArray(0)
 
-        def renderbuffer(fmt, n):
-            rb = gl.glGenRenderbuffers(1)
-            gl.glBindRenderbuffer(gl.GL_RENDERBUFFER, rb)
-            if n:
-                gl.glRenderbufferStorageMultisample(gl.GL_RENDERBUFFER, n, fmt, w, h)
-            else:
-                gl.glRenderbufferStorage(gl.GL_RENDERBUFFER, fmt, w, h)
-            return rb
+        def target(samples, depth):
+            colour = ("rb", None, renderbuffer(gl, gl.GL_RGBA8, samples, w, h))
+            z = renderbuffer(gl, gl.GL_DEPTH_COMPONENT24, samples, w, h) if depth else None
+            return framebuffer(gl, [colour], z, self.backend)
 
-        def framebuffer(colour, depth=None):
-            fbo = gl.glGenFramebuffers(1)
-            gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
-            gl.glFramebufferRenderbuffer(gl.GL_FRAMEBUFFER, gl.GL_COLOR_ATTACHMENT0,
-                                         gl.GL_RENDERBUFFER, colour)  # fmt: skip
-            if depth:
-                gl.glFramebufferRenderbuffer(gl.GL_FRAMEBUFFER, gl.GL_DEPTH_ATTACHMENT,
-                                             gl.GL_RENDERBUFFER, depth)  # fmt: skip
-            return fbo
-
-        self._ms = framebuffer(renderbuffer(gl.GL_RGBA8, samples),
-                               renderbuffer(gl.GL_DEPTH_COMPONENT24, samples))  # fmt: skip
-        self._resolved = framebuffer(renderbuffer(gl.GL_RGBA8, 0))
+        self._ms = target(samples, depth=True)
+        self._resolved = target(0, depth=False)
         gl.glEnable(gl.GL_CULL_FACE)
         gl.glPixelStorei(gl.GL_PACK_ALIGNMENT, 1)
 

@@ -212,7 +212,13 @@ def drawn_faces(
             out[name] = faces
             continue
         rest = np.asarray(part.vertices, dtype=np.float64)
-        x = np.stack([rest] + [np.asarray(p.get(name, rest), dtype=np.float64) for p in poses])
+        x = [rest] + [np.asarray(p.get(name, rest), dtype=np.float64) for p in poses]
+        if any(a.shape != rest.shape for a in x):
+            raise LipstimError(
+                f"reference pose for part '{name}' has positions of shape "
+                f"{next(a.shape for a in x if a.shape != rest.shape)}, not {rest.shape}"
+            )
+        x = np.stack(x)
         lips = part.lips if getattr(part, "lips", None) is not None else np.zeros(len(rest))
         attributes = np.hstack([np.sqrt(np.clip(np.asarray(part.colours, dtype=np.float64),
                                                 0.0, 1.0)), np.asarray(lips)[:, None]])  # fmt: skip

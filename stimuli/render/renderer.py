@@ -18,6 +18,11 @@ Working buffer and outputs (:class:`Output`): when every output is 8-bit in one 
 function the shading pass writes that encoding straight into an RGBA8 buffer (the fast
 path; resolving decodes each sample exactly before averaging); otherwise it writes linear
 light into RGBA16F, or RGBA32F when a float32 output is asked for.  The sidecar records which.
+
+Per frame only what must be done is done: the index buffer may be reduced where the surface is
+flat (``detail``, :mod:`stimuli.render.detail`; positions and normals stay the full mesh's), and
+the resolve pass covers only the rectangle the projected vertices can reach, the rest cleared
+to the values the resolve gives for bare background (measured once, so the bytes are the same).
 """
 
 from __future__ import annotations
@@ -271,7 +276,6 @@ class FaceRenderer:
         )
         gl.glUseProgram(prog)
         u = lambda name: gl.glGetUniformLocation(prog, name)  # noqa: E731
-        w, h = self.size
         gl.glUniformMatrix4fv(u("u_view_proj"), 1, gl.GL_TRUE, self._view_proj.astype(np.float32))
         gl.glUniform3fv(u("u_eye"), 1, np.asarray(self.camera.eye, np.float32))
         gl.glUniform3fv(u("u_ambient"), 1, np.asarray(self.lighting.ambient, np.float32))
