@@ -144,6 +144,15 @@ def test_cache_is_used_checked_and_optional(tmp_path, monkeypatch):
     blocked.write_text("")
     monkeypatch.setenv("LIPSTIM_CACHE", str(blocked))  # cannot be created: still works
     assert np.array_equal(drawn_faces(parts, [], mats, {}, preset, 0.1)["skin"], first)
+    # A disk full while writing: the same answer, and no partial file left behind.
+    monkeypatch.setenv("LIPSTIM_CACHE", str(tmp_path / "full-disk"))
+
+    def no_space(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(detail.np, "save", no_space)
+    assert np.array_equal(drawn_faces(parts, [], mats, {}, preset, 0.1)["skin"], first)
+    assert list((tmp_path / "full-disk" / "detail").iterdir()) == []
     full = drawn_faces(parts, [], mats, {}, load_detail("full"), 0.1)["skin"]
     assert np.array_equal(full, faces)
 

@@ -166,14 +166,16 @@ def _cached(key: str, n_vertices: int, compute) -> np.ndarray:
     except (OSError, ValueError):
         pass
     faces = compute()
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             np.save(f, faces, allow_pickle=False)
         os.replace(tmp, path)
-    except OSError:
-        pass
+    except OSError:  # full or read-only: no cache this time, and no partial file left
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
     return faces
 
 
