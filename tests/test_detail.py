@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import run_python
+from conftest import run_lipstim, run_python
 from stimuli.face.geometry import point_triangle_distance
 from stimuli.render import detail
 from stimuli.render.detail import DetailLimits, drawn_faces, load_detail, reduce_faces
@@ -233,3 +233,13 @@ def test_default_face_reduced_looks_the_same_and_draws_the_mouth_whole(tmp_path)
     assert got["mean"] < 0.3
     assert got["over2"] < 0.02
     assert os.listdir(tmp_path / "detail")  # cached
+
+
+def test_cli_unknown_level_is_one_line_and_writes_nothing(tmp_path):
+    p = run_lipstim("say", "a/b/a", "-o", tmp_path / "aba.mp4", "--detail", "fine")
+    assert p.returncode == 1
+    assert p.stderr.strip().splitlines() == [
+        "lipstim: error: unknown level of detail 'fine' in stimuli.render:data/detail.toml; "
+        "valid: full, reduced"
+    ]
+    assert list(tmp_path.iterdir()) == []

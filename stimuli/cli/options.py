@@ -45,10 +45,10 @@ def render_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--detail",
-        choices=("reduced", "full"),
         default="reduced",
-        help="triangles drawn: reduced (default; flat, evenly coloured skin away from the "
-        "mouth drawn with fewer triangles, within half a pixel) or full (every triangle)",
+        help="level of detail drawn (stimuli/render/data/detail.toml): reduced (default; "
+        "flat, evenly coloured skin away from the mouth drawn with fewer triangles, within "
+        "half a pixel) or full (every triangle)",
     )
     g.add_argument(
         "--lighting", default="studio", help="lighting preset: studio or flat (default studio)"
