@@ -190,8 +190,13 @@ class FaceRenderer:
         self._ranges = {n: (int(starts[i]), int(starts[i + 1])) for i, n in enumerate(names)}
         self._topology = {}
         for n in names:
+            # Normals are needed only where triangles are drawn: the faces around drawn
+            # vertices, in their order (so those normals are the full mesh's, bit for bit).
             faces = np.asarray(self._parts[n].faces, dtype=np.intp)
             nv = len(self._parts[n].vertices)
+            drawn = np.zeros(nv, dtype=bool)
+            drawn[np.asarray(self._drawn[n], dtype=np.intp).reshape(-1)] = True
+            faces = faces[drawn[faces].any(axis=1)]
             op = csr_matrix(
                 (
                     np.ones(faces.size, np.float32),
