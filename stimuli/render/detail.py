@@ -237,11 +237,11 @@ def drawn_faces(
     return out
 
 
-def _plane_quadrics(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """``(M, P, 10)`` plane quadrics of each face in each pose of ``x`` ``(V, P, 3)``:
+def _plane_quadrics(x: np.ndarray, faces: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``(M, P, 10)`` plane quadrics of each face in each pose of ``x`` ``(V, P, 3)``, from
+    the faces' normals ``n`` (:func:`_face_normals`, any length):
     ``[a11 a12 a13 a22 a23 a33 b1 b2 b3 c]`` with ``Q(p) = p.A.p + 2 b.p + c``."""
-    a, b, c = (x[faces[:, k]] for k in range(3))
-    n = np.cross(b - a, c - a)
+    a = x[faces[:, 0]]
     length = np.linalg.norm(n, axis=-1, keepdims=True)
     n = n / np.where(length > 0, length, 1.0)
     d = -np.einsum("mpk,mpk->mp", n, a)
@@ -379,8 +379,9 @@ def reduce_faces(
     other = np.any(materials[edges[:, 0]] != materials[edges[:, 1]], axis=1)
     fixed[edges[(step > limits.max_colour) | other].reshape(-1)] = True
 
-    quadric = _scatter_faces(_plane_quadrics(x, faces), faces, n_vertices)  # V, P, 10
-    normals = _scatter_faces(_face_normals(x, faces), faces, n_vertices)
+    face_normals = _face_normals(x, faces)
+    quadric = _scatter_faces(_plane_quadrics(x, faces, face_normals), faces, n_vertices)
+    normals = _scatter_faces(face_normals, faces, n_vertices)  # V, P, 3 (quadric: V, P, 10)
     normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-300)
     cone = np.zeros(n_vertices)  # radians: how far the normals v stands for spread from its own
     spread = np.zeros(n_vertices)  # how far the attributes v stands for spread from its own
