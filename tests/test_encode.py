@@ -65,6 +65,38 @@ def test_bt709_matrix_and_tags_pure_red_is_63(tmp_path):
     assert int(np.median(y)) == 63
 
 
+def test_default_rate_control_is_veryfast_crf_without_macroblock_tree(tmp_path):
+    # A still textured scene with one small textured patch moving across it, as a mouth moves
+    # in a still face.  The options come from the stream itself (x264's SEI), and the moving
+    # patch must come out nearly as well as the still background (crf 18).
+    rng = np.random.default_rng(7)
+    scene = (rng.random((96, 128, 1)) * 60 + 100).astype(np.uint8).repeat(3, axis=2)
+    patch = (rng.random((16, 16, 1)) * 200 + 20).astype(np.uint8).repeat(3, axis=2)
+    frames, moving = [], np.zeros((24, 96, 128), bool)
+    for i in range(24):
+        f = scene.copy()
+        x = 16 + 3 * i
+        f[40:56, x : x + 16] = patch
+        moving[i, 40:56, x : x + 16] = True
+        frames.append(f)
+    path = tmp_path / "m.mp4"
+    with VideoWriter(path, (128, 96), Fraction(30)) as w:
+        for f in frames:
+            w.write(f)
+    options = path.read_bytes().split(b"options: ")[1].split(b"\x00")[0].decode().split()
+    options = dict(o.split("=", 1) for o in options if "=" in o)
+    assert options["rc"] == "crf" and float(options["crf"]) == 18
+    assert options["mbtree"] == "0"
+    assert (options["subme"], options["me"], options["ref"]) == ("2", "hex", "1")  # veryfast
+    # Y' of the source through the same BT.709 limited-range matrix (grey: R = G = B).
+    source = 16 + np.asarray(frames, np.float64)[..., 0] * 219 / 255
+    decoded = np.asarray(decode_luma(path), np.float64)
+    psnr = lambda m: 10 * np.log10(255**2 / np.mean((decoded[m] - source[m]) ** 2))  # noqa: E731
+    # Measured: 37.3 dB moving, 44.3 still; x264's medium with its macroblock tree gives the
+    # patch 35.6 against 44.7 (the tree starves what moves), which these bounds reject.
+    assert psnr(moving) > 36
+    assert psnr(moving) > psnr(~moving) - 8
+
 def test_webm_is_vp9_bt709_with_every_frame(tmp_path):
     red = np.zeros((48, 64, 3), np.uint8)
     red[..., 0] = 255

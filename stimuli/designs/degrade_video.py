@@ -38,7 +38,7 @@ from stimuli.designs.decode import iter_frames, video_info
 from stimuli.designs.degrade import light_stats
 from stimuli.designs.degrade_specs import Chain, Spec, make_spec
 from stimuli.designs.light import luminance, to_linear
-from stimuli.encode.ffmpeg import VideoWriter
+from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from visemes.errors import LipstimError
 
@@ -86,7 +86,7 @@ def degrade_video(
     framing=None,
     condition: str | None = None,
     crf: int | None = None,
-    preset: str = "medium",
+    preset: str = X264_PRESET,
     source_stats: tuple[float, float] | None = None,
     webm: str | Path | None = None,
     webm_crf: int = 31,
@@ -104,7 +104,7 @@ def degrade_video(
     framing : a :class:`~stimuli.designs.framing.Framing` for ``auto`` parameters (default:
         from the input's sidecar).
     condition : the label trial lists use (default: the degradation names, ``blur+oval``).
-    crf, preset : H.264 settings (default: the input sidecar's crf, else 18; ``medium``).
+    crf, preset : H.264 settings (default: the input sidecar's crf, else 18; ``veryfast``).
     source_stats : (mean, rms) a per-stimulus ``equalise`` maps from (default: measured here
         in a first pass over the video).
     webm, webm_crf : also write this ``.webm`` (VP9 at ``webm_crf``, 0..63; Opus audio).

@@ -34,7 +34,7 @@ from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, 
 from stimuli.encode import colour
 from stimuli.encode.audio import Audio, place_audio, read_wav
 from stimuli.encode.background import Background
-from stimuli.encode.ffmpeg import VideoWriter
+from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import Face, load_face
@@ -70,7 +70,7 @@ class Settings:
     method: str = "waters-parke"
     rate: float = 1.0
     crf: int = 18
-    preset: str = "medium"
+    preset: str = X264_PRESET
     gl: str | None = None
     antialias: str = "ssaa2"
     detail: str = "reduced"

@@ -4,7 +4,14 @@ Frames are piped as raw RGB (already BT.709-encoded code values) into one ``ffmp
 process, which writes every requested file from that one stream:
 
 * **MP4**: H.264 (libx264), yuv420p, constant frame rate, ``+faststart``; audio AAC (or
-  FLAC) when there is audio;
+  FLAC) when there is audio.  Rate control is constant quality (``crf``) with x264's
+  macroblock tree off (``mbtree=0``, :data:`X264_PARAMS`): the tree moves bits from what
+  changes to what stays, which in a talking face is from the mouth to the rest of the face
+  (measured on the default face at crf 18: 44.0 dB PSNR in the moving pixels with it,
+  48.4 dB without, against 57 dB in the still ones).  The default preset,
+  ``veryfast`` (:data:`X264_PRESET`), then gives 47.7 dB there in half the encoding time of
+  ``medium``; the files are about twice the size (a few hundred kbit/s at 640x480), which
+  does not matter for stimuli (docs/benchmarks.md);
 * **WebM** (optional): VP9 (libvpx-vp9, constant quality), yuv420p; audio Opus.
 
 Both use the BT.709 R'G'B' -> Y'CbCr matrix in limited range, with the stream tagged bt709
@@ -38,6 +45,8 @@ from stimuli.encode.audio import write_temp_wav
 from stimuli.encode.background import Background
 from visemes.errors import LipstimError
 
+X264_PRESET = "veryfast"  # the default x264 preset (see the module docstring)
+X264_PARAMS = "mbtree=0"  # always: uniform quality over time, the mouth not starved
 AUDIO_CODECS = {"aac": ("aac", ["-b:a", "192k"]), "flac": ("flac", [])}
 COPY = "copy"  # the audio stream of another file, muxed as it is (not re-encoded)
 COLOUR_FILTER = (
@@ -78,7 +87,7 @@ class Target:
     path: Path
     codec: str = "h264"
     crf: int = 18
-    preset: str = "medium"
+    preset: str = X264_PRESET
 
     def describe(self) -> dict:
         if self.codec == "h264":
@@ -87,6 +96,7 @@ class Target:
                 "container": "mp4",
                 "crf": self.crf,
                 "preset": self.preset,
+                "x264_params": X264_PARAMS,
                 "pix_fmt": "yuv420p",
                 "matrix": "bt709",
                 "range": "tv",
@@ -125,7 +135,7 @@ def output_args(target: Target, fps: Fraction, audio_codec: str | None) -> list[
     args += ["-vf", COLOUR_FILTER]
     if target.codec == "h264":
         args += ["-c:v", "libx264", "-preset", target.preset, "-crf", str(target.crf),
-                 "-threads", "2"]  # fmt: skip
+                 "-x264-params", X264_PARAMS, "-threads", "2"]  # fmt: skip
     else:
         args += ["-c:v", "libvpx-vp9", "-crf", str(target.crf), "-b:v", "0",
                  "-deadline", "good", "-cpu-used", "4", "-row-mt", "0", "-threads", "2",
@@ -155,7 +165,7 @@ class VideoWriter:
     size : (width, height), even.
     fps : exact frame rate.
     crf : x264 constant rate factor, 0..51 (18 is visually lossless).
-    preset : x264 preset (``medium``).
+    preset : x264 preset (:data:`X264_PRESET`, ``veryfast``).
     webm : also write this ``.webm`` (VP9 at ``webm_crf``, 0..63; Opus audio).
     audio : ``(int16 samples, rate)`` already placed on the video's timeline, or None.
     audio_codec : ``aac`` (default) or ``flac`` for the MP4.
@@ -174,7 +184,7 @@ class VideoWriter:
         size,
         fps: Fraction,
         crf: int = 18,
-        preset: str = "medium",
+        preset: str = X264_PRESET,
         webm=None,
         webm_crf: int = 31,
         audio: tuple[np.ndarray, int] | None = None,
