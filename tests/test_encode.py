@@ -97,6 +97,7 @@ def test_default_rate_control_is_veryfast_crf_without_macroblock_tree(tmp_path):
     assert psnr(moving) > 36
     assert psnr(moving) > psnr(~moving) - 8
 
+
 def test_webm_is_vp9_bt709_with_every_frame(tmp_path):
     red = np.zeros((48, 64, 3), np.uint8)
     red[..., 0] = 255
