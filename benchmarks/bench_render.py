@@ -69,7 +69,7 @@ def main() -> None:
     from stimuli.render.baselines import FloorRenderer, NaiveRenderer
     from stimuli.render.renderer import FaceRenderer
     from stimuli.render.scene import frame_camera, load_lighting, load_view
-    from stimuli.render.vertices import normals as _normals
+    from stimuli.render.vertices import vertex_block
     from visemes.datafiles import load_table
 
     face = load_face()
@@ -152,7 +152,7 @@ def main() -> None:
                         img = r.render_frame().images["video"]
                     elif row.startswith("floor"):
                         p = np.vstack([posed[n] for n in names]).astype(np.float32)
-                        block = np.ascontiguousarray(np.hstack([p, _normals(p, corners, op)]))
+                        block = vertex_block(p, corners, op)
                         t2 = time.perf_counter()
                         img = r.render(block)
                     else:
@@ -179,9 +179,7 @@ def main() -> None:
                             posed = face.pose(v)
                             if row.startswith("floor"):
                                 p = np.vstack([posed[n] for n in names]).astype(np.float32)
-                                block = np.ascontiguousarray(
-                                    np.hstack([p, _normals(p, corners, op)])
-                                )
+                                block = vertex_block(p, corners, op)
                                 img = r.render(block)  # bottom row first: the floor skips the flip
                             else:
                                 img = np.ascontiguousarray(r.render(posed))

@@ -32,6 +32,28 @@ def test_rectangle_by_hand():
     assert pixel_rect((2.0, 3.0, 0.0, 0.5), (100, 100)) == (0, 0, 0, 0)
 
 
+def test_vertex_block_normals_by_hand():
+    # A unit square folded along its diagonal (0, 2): triangle (0, 1, 2) lies in z = 0
+    # (normal +z, area 1/2), triangle (0, 2, 3) is tilted up to vertex 3 at z = 1 (normal
+    # (-1, 1, 1) / sqrt(3), area sqrt(3) / 2).  Vertices 0 and 2 sum both area-weighted
+    # normals, (0, 0, 1/2) + (-1, 1, 1) / 2 = (-1/2, 1/2, 1), normalised by sqrt(3/2); a
+    # lone vertex (4, in no triangle) gets a zero normal, not NaN.
+    from scipy.sparse import csr_matrix
+
+    from stimuli.render.vertices import vertex_block
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 1], [5, 5, 5]], np.float64)
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    op = csr_matrix((np.ones(6, np.float32), (f.reshape(-1), np.repeat(np.arange(2), 3))),
+                    shape=(5, 2))  # fmt: skip
+    block = vertex_block(v, tuple(f[:, k].copy() for k in range(3)), op)
+    assert block.dtype == np.float32 and block.shape == (5, 6)
+    assert np.array_equal(block[:, :3], v.astype(np.float32))
+    shared = np.array([-0.5, 0.5, 1.0]) / np.sqrt(1.5)
+    expected = [shared, [0, 0, 1], shared, np.array([-1, 1, 1]) / np.sqrt(3), [0, 0, 0]]
+    assert block[:, 3:] == pytest.approx(np.array(expected), abs=1e-6)
+
+
 CASE = r"""
 import hashlib, json
 import numpy as np

@@ -58,7 +58,7 @@ from stimuli.render.scene import (
     load_view,
 )
 from stimuli.render.targets import colour_texture, framebuffer, renderbuffer
-from stimuli.render.vertices import ndc_bounds, normals, pixel_rect
+from stimuli.render.vertices import ndc_bounds, pixel_rect, vertex_block
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
@@ -363,8 +363,7 @@ class FaceRenderer:
     # --- per frame ------------------------------------------------------------------------
     def _vertex_block(self, name: str, positions: np.ndarray) -> np.ndarray:
         corners, op = self._topology[name]
-        pos32 = np.asarray(positions, dtype=np.float32)
-        return np.ascontiguousarray(np.hstack([pos32, normals(pos32, corners, op)]))
+        return vertex_block(positions, corners, op)
 
     def prepare(self, positions: Mapping[str, np.ndarray]) -> list[tuple]:
         """CPU work for new vertex positions: each changed part's interleaved positions and

@@ -8,23 +8,31 @@ import math
 import numpy as np
 
 
-def normals(positions: np.ndarray, corners, operator) -> np.ndarray:
-    """``(N, 3)`` float32 unit vertex normals: area-weighted face normals summed at the
-    corners (``operator``, a sparse vertex x face incidence matrix).  Coordinates are gathered
-    one axis at a time, which is several times faster than gathering (N, 3) rows."""
+def vertex_block(positions: np.ndarray, corners, operator) -> np.ndarray:
+    """``(N, 6)`` float32: each vertex's position (mm) and unit normal, interleaved as the
+    renderer's vertex buffer holds them.  Normals are area-weighted face normals summed at
+    the corners (``operator``, a sparse vertex x face incidence matrix), one axis at a time:
+    gathering and summing single columns is about twice as fast as (F, 3) rows."""
     v = np.asarray(positions, dtype=np.float32)
     x, y, z = (np.ascontiguousarray(v[:, k]) for k in range(3))
     a, b, c = corners
-    ex1, ey1, ez1 = x[b] - x[a], y[b] - y[a], z[b] - z[a]
-    ex2, ey2, ez2 = x[c] - x[a], y[c] - y[a], z[c] - z[a]
-    fn = np.empty((len(a), 3), np.float32)
-    fn[:, 0] = ey1 * ez2 - ez1 * ey2
-    fn[:, 1] = ez1 * ex2 - ex1 * ez2
-    fn[:, 2] = ex1 * ey2 - ey1 * ex2
-    n = operator @ fn
-    length = np.sqrt(np.einsum("ij,ij->i", n, n))
-    n /= np.where(length > 0, length, 1.0)[:, None]
-    return n
+    xa, ya, za = x[a], y[a], z[a]
+    ex1, ey1, ez1 = x[b] - xa, y[b] - ya, z[b] - za
+    ex2, ey2, ez2 = x[c] - xa, y[c] - ya, z[c] - za
+    nx = operator @ (ey1 * ez2 - ez1 * ey2)
+    ny = operator @ (ez1 * ex2 - ex1 * ez2)
+    nz = operator @ (ex1 * ey2 - ey1 * ex2)
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
+    length[length == 0] = 1.0
+    block = np.empty((len(v), 6), np.float32)
+    block[:, 0], block[:, 1], block[:, 2] = x, y, z
+    block[:, 3], block[:, 4], block[:, 5] = nx / length, ny / length, nz / length
+    return block
+
+
+def normals(positions: np.ndarray, corners, operator) -> np.ndarray:
+    """``(N, 3)`` float32 unit vertex normals (see :func:`vertex_block`)."""
+    return vertex_block(positions, corners, operator)[:, 3:]
 
 
 def ndc_bounds(view_proj: np.ndarray, positions: np.ndarray):
