@@ -34,10 +34,10 @@ def test_rectangle_by_hand():
 
 def test_vertex_block_normals_by_hand():
     # A unit square folded along its diagonal (0, 2): triangle (0, 1, 2) lies in z = 0
-    # (normal +z, area 1/2), triangle (0, 2, 3) is tilted up to vertex 3 at z = 1 (normal
-    # (-1, 1, 1) / sqrt(3), area sqrt(3) / 2).  Vertices 0 and 2 sum both area-weighted
-    # normals, (0, 0, 1/2) + (-1, 1, 1) / 2 = (-1/2, 1/2, 1), normalised by sqrt(3/2); a
-    # lone vertex (4, in no triangle) gets a zero normal, not NaN.
+    # (normal +z, area 1/2), triangle (0, 2, 3) is tilted up to vertex 3 at z = 1 (edges
+    # (1, 1, 0) x (0, 1, 1) = (1, -1, 1): area sqrt(3) / 2).  Vertices 0 and 2 sum both
+    # area-weighted normals, (0, 0, 1/2) + (1, -1, 1) / 2 = (1/2, -1/2, 1), normalised by
+    # sqrt(3/2); a lone vertex (4, in no triangle) gets a zero normal, not NaN.
     from scipy.sparse import csr_matrix
 
     from stimuli.render.vertices import vertex_block
@@ -49,8 +49,8 @@ def test_vertex_block_normals_by_hand():
     block = vertex_block(v, tuple(f[:, k].copy() for k in range(3)), op)
     assert block.dtype == np.float32 and block.shape == (5, 6)
     assert np.array_equal(block[:, :3], v.astype(np.float32))
-    shared = np.array([-0.5, 0.5, 1.0]) / np.sqrt(1.5)
-    expected = [shared, [0, 0, 1], shared, np.array([-1, 1, 1]) / np.sqrt(3), [0, 0, 0]]
+    shared = np.array([0.5, -0.5, 1.0]) / np.sqrt(1.5)
+    expected = [shared, [0, 0, 1], shared, np.array([1, -1, 1]) / np.sqrt(3), [0, 0, 0]]
     assert block[:, 3:] == pytest.approx(np.array(expected), abs=1e-6)
 
 
