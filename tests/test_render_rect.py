@@ -97,3 +97,47 @@ def test_rect_resolve_equals_full_resolve():
         # The optimisation engages: the front view's rectangle is about a third of the image.
         assert 0.2 < fraction < 0.5, (key, fraction)
         assert np.isclose(got[True][key][2], 1.0)
+
+
+HELD = r"""
+import json
+import numpy as np
+from stimuli.encode.colour import output
+from stimuli.face.face import load_face
+from stimuli.render.renderer import FaceRenderer
+from visemes.datafiles import load_table
+face = load_face()
+table = dict(load_table("stimuli.face", "default").data)
+kw = dict(size=(160, 120), antialias="msaa4", outputs=[output("v", "bt709", "uint8")],
+          landmarks=face.landmarks, face_table=table)
+jaws = [0.0, 0.0, 12.0, 12.0, 12.0, 5.0, 0.0, 0.0]
+with FaceRenderer(face.parts, **kw) as one:
+    ref = [one.render_frame(face.pose({"jaw_deg": j})) for j in jaws]
+with FaceRenderer(face.parts, **kw) as r:
+    draws = []
+    draw = r._draw
+    r._draw = lambda: (draws.append(1), draw())[1]
+    got = []
+    for n, f in enumerate(r.render_sequence(face.pose({"jaw_deg": j}) for j in jaws)):
+        got.append((f.images["v"].copy(), f.mean_luminance))
+        f.images["v"][:] = 0  # the caller may reuse what it is given
+print(json.dumps({
+    "draws": len(draws),
+    "same": [bool(np.array_equal(g, f.images["v"])) and lum == f.mean_luminance
+             for (g, lum), f in zip(got, ref)],
+    "distinct": len({g.tobytes() for g, _ in got}),
+}))
+"""
+
+
+@pytest.mark.render
+def test_a_held_pose_is_not_drawn_again():
+    # Neutral lead-in and lead-out frames and held poses repeat the previous frame's
+    # positions: the sequence copies that frame instead of drawing it, and the bytes and
+    # the luminance are those a fresh render of each frame gives.
+    p = run_python(HELD)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert got["draws"] == 4  # 0, 12, 5, 0: every change, and only the changes
+    assert got["same"] == [True] * 8
+    assert got["distinct"] == 3  # jaw 0, 12 and 5 differ on screen

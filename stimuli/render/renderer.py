@@ -529,13 +529,22 @@ class FaceRenderer:
     ) -> Iterator[RenderedFrame]:
         """Render each positions mapping of ``frames`` in order, pipelined: while the
         rasteriser draws frame n, the next positions are produced (the iterable's own work,
-        e.g. posing the face) and their normals computed.  The frames are the same, byte for
-        byte, as :meth:`render_frame` one at a time would give."""
+        e.g. posing the face) and their normals computed.  A frame whose positions equal the
+        previous frame's (a held pose, neutral lead-in and lead-out frames) is not drawn
+        again: it is a copy of the previous frame's images, which are the same bytes.  The
+        frames are the same, byte for byte, as :meth:`render_frame` one at a time would give."""
         it = iter(frames)
         nxt = next(it, None)
         blocks = self.prepare(nxt) if nxt is not None else None
+        held = None  # the last frame drawn, kept while the frames after it repeat it
         try:
             while blocks is not None:
+                if held is not None and not blocks:  # nothing moved: the same pixels
+                    nxt = next(it, None)
+                    blocks = self.prepare(nxt) if nxt is not None else None
+                    yield RenderedFrame({k: v.copy() for k, v in held.images.items()},
+                                        held.mean_luminance)  # fmt: skip
+                    continue
                 self._platform.make_current()
                 self._send(blocks)
                 self._draw()
@@ -544,7 +553,14 @@ class FaceRenderer:
                 blocks = self.prepare(nxt) if nxt is not None else None
                 self._platform.make_current()
                 self._resolve(self._rect())
-                yield self._read_outputs()
+                frame = self._read_outputs()
+                # Keep a private copy only when the next frame repeats this one (the caller
+                # may reuse the arrays it is given).
+                held = None
+                if blocks is not None and not blocks:
+                    held = RenderedFrame({k: v.copy() for k, v in frame.images.items()},
+                                         frame.mean_luminance)  # fmt: skip
+                yield frame
         finally:
             for name, *_ in blocks or ():  # prepared but never sent: force the next upload
                 self._last[name] = np.full_like(self._last[name], np.nan)
