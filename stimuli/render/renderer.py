@@ -22,7 +22,8 @@ light into RGBA16F, or RGBA32F when a float32 output is asked for.  The sidecar 
 Per frame only what must be done is done: the index buffer may be reduced where the surface is
 flat (``detail``, :mod:`stimuli.render.detail`; positions and normals stay the full mesh's), and
 the resolve pass covers only the rectangle the projected vertices can reach, the rest cleared
-to the values the resolve gives for bare background (measured once, so the bytes are the same).
+to the values the resolve gives for bare background (measured once, so the bytes are the same),
+and in a sequence a frame that repeats the previous frame's positions is copied, not drawn.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ from stimuli.render.scene import (
     load_view,
 )
 from stimuli.render.targets import colour_texture, framebuffer, renderbuffer
-from stimuli.render.vertices import ndc_bounds, pixel_rect, vertex_block
+from stimuli.render.vertices import ndc_bounds, normal_topology, pixel_rect, vertex_block
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
@@ -182,29 +183,14 @@ class FaceRenderer:
     # --- set-up ---------------------------------------------------------------------------
     def _build(self) -> None:
         gl = self._gl
-        from scipy.sparse import csr_matrix
-
         names = list(self._parts)
         counts = [len(self._parts[n].vertices) for n in names]
         starts = np.concatenate([[0], np.cumsum(counts)])
         self._ranges = {n: (int(starts[i]), int(starts[i + 1])) for i, n in enumerate(names)}
-        self._topology = {}
-        for n in names:
-            # Normals are needed only where triangles are drawn: the faces around drawn
-            # vertices, in their order (so those normals are the full mesh's, bit for bit).
-            faces = np.asarray(self._parts[n].faces, dtype=np.intp)
-            nv = len(self._parts[n].vertices)
-            drawn = np.zeros(nv, dtype=bool)
-            drawn[np.asarray(self._drawn[n], dtype=np.intp).reshape(-1)] = True
-            faces = faces[drawn[faces].any(axis=1)]
-            op = csr_matrix(
-                (
-                    np.ones(faces.size, np.float32),
-                    (faces.reshape(-1), np.repeat(np.arange(len(faces)), 3)),
-                ),
-                shape=(nv, len(faces)),
-            )
-            self._topology[n] = ((faces[:, 0].copy(), faces[:, 1].copy(), faces[:, 2].copy()), op)
+        self._topology = {
+            n: normal_topology(self._parts[n].faces, len(self._parts[n].vertices), self._drawn[n])
+            for n in names
+        }
         # Index order: the per-vertex-lit parts first (in part order: the skin first lets the
         # depth test reject hidden fragments early), then the per-pixel-lit ones; one draw call
         # per program.

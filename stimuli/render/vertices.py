@@ -8,6 +8,24 @@ import math
 import numpy as np
 
 
+def normal_topology(faces, n_vertices: int, drawn) -> tuple[tuple, object]:
+    """``(corners, operator)`` for :func:`vertex_block`: the three corner index arrays and
+    the sparse ``(n_vertices, F)`` incidence matrix of the faces around the vertices of the
+    ``drawn`` triangles (normals are needed only there), in their original order, so those
+    normals are the full mesh's, bit for bit."""
+    from scipy.sparse import csr_matrix
+
+    faces = np.asarray(faces, dtype=np.intp)
+    used = np.zeros(n_vertices, dtype=bool)
+    used[np.asarray(drawn, dtype=np.intp).reshape(-1)] = True
+    faces = faces[used[faces].any(axis=1)]
+    op = csr_matrix(
+        (np.ones(faces.size, np.float32), (faces.reshape(-1), np.repeat(np.arange(len(faces)), 3))),
+        shape=(n_vertices, len(faces)),
+    )
+    return (faces[:, 0].copy(), faces[:, 1].copy(), faces[:, 2].copy()), op
+
+
 def vertex_block(positions: np.ndarray, corners, operator) -> np.ndarray:
     """``(N, 6)`` float32: each vertex's position (mm) and unit normal, interleaved as the
     renderer's vertex buffer holds them.  Normals are area-weighted face normals summed at
