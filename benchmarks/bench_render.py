@@ -69,7 +69,7 @@ def main() -> None:
     from stimuli.render.baselines import FloorRenderer, NaiveRenderer
     from stimuli.render.renderer import FaceRenderer
     from stimuli.render.scene import frame_camera, load_lighting, load_view
-    from stimuli.render.vertices import vertex_block
+    from stimuli.render.vertices import normal_topology, vertex_block
     from visemes.datafiles import load_table
 
     face = load_face()
@@ -87,14 +87,7 @@ def main() -> None:
             for i, n in enumerate(names)
         ]  # fmt: skip
     )
-    from scipy.sparse import csr_matrix
-
-    corners = tuple(all_faces[:, k].copy() for k in range(3))
-    op = csr_matrix(
-        (np.ones(all_faces.size, np.float32),
-         (all_faces.reshape(-1), np.repeat(np.arange(len(all_faces)), 3))),
-        shape=(n_verts, len(all_faces)),
-    )  # fmt: skip
+    corners, op = normal_topology(all_faces, n_verts, all_faces)  # every face is drawn
     rows = args.rows.split(",")
     if "floor-msaa4-reduced" in rows and not any(r.count("-") == 1 and r.startswith("lipstim")
                                                 for r in rows):  # fmt: skip

@@ -63,6 +63,10 @@ class RenderedFrame:
     images: dict[str, np.ndarray]
     mean_luminance: float
 
+    def copy(self) -> RenderedFrame:
+        """The same frame with its own copies of the images."""
+        return RenderedFrame({k: v.copy() for k, v in self.images.items()}, self.mean_luminance)
+
 
 def working_buffer(outputs: tuple[Output, ...]) -> tuple[str, Output | None]:
     """The shading pass's buffer for ``outputs``: ``"rgba8 T-coded"`` (and the output whose

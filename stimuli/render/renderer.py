@@ -528,8 +528,7 @@ class FaceRenderer:
                 if held is not None and not blocks:  # nothing moved: the same pixels
                     nxt = next(it, None)
                     blocks = self.prepare(nxt) if nxt is not None else None
-                    yield RenderedFrame({k: v.copy() for k, v in held.images.items()},
-                                        held.mean_luminance)  # fmt: skip
+                    yield held.copy()
                     continue
                 self._platform.make_current()
                 self._send(blocks)
@@ -542,10 +541,7 @@ class FaceRenderer:
                 frame = self._read_outputs()
                 # Keep a private copy only when the next frame repeats this one (the caller
                 # may reuse the arrays it is given).
-                held = None
-                if blocks is not None and not blocks:
-                    held = RenderedFrame({k: v.copy() for k, v in frame.images.items()},
-                                         frame.mean_luminance)  # fmt: skip
+                held = frame.copy() if blocks is not None and not blocks else None
                 yield frame
         finally:
             for name, *_ in blocks or ():  # prepared but never sent: force the next upload

@@ -48,11 +48,6 @@ def vertex_block(positions: np.ndarray, corners, operator) -> np.ndarray:
     return block
 
 
-def normals(positions: np.ndarray, corners, operator) -> np.ndarray:
-    """``(N, 3)`` float32 unit vertex normals (see :func:`vertex_block`)."""
-    return vertex_block(positions, corners, operator)[:, 3:]
-
-
 def ndc_bounds(view_proj: np.ndarray, positions: np.ndarray):
     """``(x_min, x_max, y_min, y_max)`` of ``positions`` (N, 3) mm in normalised device
     coordinates, or None when any point lies behind the camera (then nothing is bounded).
