@@ -65,6 +65,45 @@ def test_bt709_matrix_and_tags_pure_red_is_63(tmp_path):
     assert int(np.median(y)) == 63
 
 
+def _chroma_planes(path):
+    """The first frame's Cb and Cr planes, ``(H/2, W/2)`` uint8 each."""
+    import av
+
+    with av.open(str(path)) as c:
+        frame = next(c.decode(video=0))
+        planes = []
+        for plane in frame.planes[1:3]:
+            buf = np.frombuffer(bytes(plane), np.uint8).reshape(plane.height, plane.line_size)
+            planes.append(buf[:, : plane.width].astype(int))
+    return planes
+
+
+def test_chroma_is_sited_left_where_h264_decoders_put_it(tmp_path):
+    # A one-pixel red column on grey, at an even and at an odd luma column, coded losslessly
+    # (crf 0) so only the 4:2:0 conversion shapes the chroma.  Sited "left", chroma sample j
+    # lies on luma column 2j: a column at 2j peaks at sample j, symmetric about it; a column
+    # at 2j + 1 falls halfway between samples j and j + 1, which get the same value.  Sited at
+    # the block centre (swscale's default) both columns would land on sample j alone.
+    from stimuli.designs.decode import iter_frames
+
+    for x in (20, 21):
+        img = np.full((16, 64, 3), 118, np.uint8)
+        img[:, x] = (255, 0, 0)
+        path = tmp_path / f"line{x}.mp4"
+        _write(path, [img] * 2, Fraction(30), crf=0)
+        cr = _chroma_planes(path)[1][4]
+        j = x // 2
+        if x % 2 == 0:
+            assert cr[j] == cr.max() and cr[j] > 170
+            assert abs(cr[j - 1] - cr[j + 1]) <= 1
+        else:
+            assert abs(cr[j] - cr[j + 1]) <= 1 and min(cr[j], cr[j + 1]) > 150
+            assert abs(cr[j - 1] - cr[j + 2]) <= 1
+        # Read back as RGB (the decoder lipstim's designs use), the column stays centred on x.
+        rgb = next(iter_frames(path)).astype(int)[8]
+        assert np.abs(rgb[x - 3 : x] - rgb[x + 3 : x : -1]).max() <= 2
+
+
 def test_default_rate_control_is_veryfast_crf_without_macroblock_tree(tmp_path):
     # A still textured scene with one small textured patch moving across it, as a mouth moves
     # in a still face.  The options come from the stream itself (x264's SEI), and the moving
@@ -107,6 +146,9 @@ def test_webm_is_vp9_bt709_with_every_frame(tmp_path):
     assert info["decoded_frames"] == 9 and (info["width"], info["height"]) == (64, 48)
     assert (info["color_primaries"], info["color_trc"], info["colorspace"]) == (1, 1, 1)
     assert abs(int(np.median(decode_luma(tmp_path / "v.webm")[0])) - 63) <= 1
+    # Matroska's chroma siting elements: ChromaSitingHorz 1 (left), ChromaSitingVert 2 (half).
+    data = (tmp_path / "v.webm").read_bytes()
+    assert b"\x55\xb7\x81\x01" in data and b"\x55\xb8\x81\x02" in data
     assert probe(tmp_path / "v.mp4")["decoded_frames"] == 9  # one ffmpeg, both files
 
 

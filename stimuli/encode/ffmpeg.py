@@ -16,7 +16,8 @@ process, which writes every requested file from that one stream:
 
 Both use the BT.709 R'G'B' -> Y'CbCr matrix in limited range, with the stream tagged bt709
 (``color_space``, ``color_primaries``, ``color_transfer``); without the explicit matrix ffmpeg
-would use BT.601.  Settings that affect the bytes are fixed (thread counts, bitexact muxing),
+would use BT.601.  The 4:2:0 chroma is sited "left" (:data:`CHROMA_LOCATION`), where H.264
+decoders and players put it.  Settings that affect the bytes are fixed (thread counts, bitexact muxing),
 so the same frames give the same files.  Audio comes in as a WAV already placed on the
 video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and muxes it; or, for
 a re-encoded copy of a video (degradations), the input's audio stream is copied unchanged
@@ -49,14 +50,22 @@ X264_PRESET = "veryfast"  # the default x264 preset (see the module docstring)
 X264_PARAMS = "mbtree=0"  # always: uniform quality over time, the mouth not starved
 AUDIO_CODECS = {"aac": ("aac", ["-b:a", "192k"]), "flac": ("flac", [])}
 COPY = "copy"  # the audio stream of another file, muxed as it is (not re-encoded)
+# Chroma is filtered from full-resolution Cb/Cr (``full_chroma_inp``) and sited "left", the
+# H.264 / MPEG-2 4:2:0 default that decoders assume when a stream says nothing: each chroma
+# sample co-sited with the even luma column, vertically halfway between its two rows.
+# Without these swscale averages each 2x2 block (sited at its centre), half a luma pixel
+# to the right of where every decoder puts it.
+CHROMA_LOCATION = "left"
 COLOUR_FILTER = (
-    "scale=out_color_matrix=bt709:out_range=tv:flags=bicubic+accurate_rnd+full_chroma_int,"
+    "scale=out_color_matrix=bt709:out_range=tv:"
+    "flags=bicubic+accurate_rnd+full_chroma_int+full_chroma_inp:"
+    f"out_chroma_loc={CHROMA_LOCATION},"
     "format=yuv420p,"
     "setparams=range=tv:color_primaries=bt709:color_trc=bt709:colorspace=bt709"
 )
 COLOUR_TAGS = [
     "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709",
-    "-color_range", "tv",
+    "-color_range", "tv", "-chroma_sample_location", CHROMA_LOCATION,
 ]  # fmt: skip
 BITEXACT = ["-map_metadata", "-1", "-fflags", "+bitexact", "-flags:v", "+bitexact",
             "-flags:a", "+bitexact"]  # fmt: skip
@@ -100,6 +109,7 @@ class Target:
                 "pix_fmt": "yuv420p",
                 "matrix": "bt709",
                 "range": "tv",
+                "chroma_location": CHROMA_LOCATION,
                 "frame_rate_mode": "cfr",
                 "faststart": True,
             }
@@ -112,6 +122,7 @@ class Target:
             "pix_fmt": "yuv420p",
             "matrix": "bt709",
             "range": "tv",
+            "chroma_location": CHROMA_LOCATION,
             "timestamps": "1 ms (Matroska)",
         }
 
