@@ -80,6 +80,45 @@ def test_the_same_arguments_give_the_same_bytes(one_d, tmp_path):
         assert (folder / rel).read_bytes() == (again / rel).read_bytes(), rel
 
 
+def _stamp(folder, names):
+    return {n + x: ((folder / (n + x)).stat().st_mtime_ns, (folder / (n + x)).read_bytes())
+            for n in names for x in STEP_SUFFIXES}  # fmt: skip
+
+
+def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tmp_path):
+    import shutil
+
+    folder = tmp_path / "set"
+    shutil.copytree(one_d[0], folder)  # keeps mtimes
+    args = ("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL, "--lists", "3",
+            "-o", folder)  # fmt: skip
+    before = _stamp(folder, NAMES)
+    proc = run_lipstim(*args)
+    assert proc.returncode == 0, proc.stderr
+    assert "rendered 0, kept 4 already rendered" in proc.stdout
+    assert _stamp(folder, NAMES) == before  # untouched: same mtime_ns and bytes
+    key = json.loads((folder / "aba-ada_s2.json").read_text())["resume"]
+    assert len(key["key"]) == 64 and "tracks" in key["covers"]
+    # An interrupted run: step 3's video never made it.  Only step 3 renders, to the same bytes.
+    (folder / "aba-ada_s3.mp4").unlink()
+    proc = run_lipstim(*args)
+    assert "rendered 1, kept 3" in proc.stdout
+    after = _stamp(folder, NAMES)
+    assert {k: v[1] for k, v in after.items()} == {k: v[1] for k, v in before.items()}
+    assert after["aba-ada_s3.mp4"][0] != before["aba-ada_s3.mp4"][0]
+    assert {k: v for k, v in after.items() if "_s3" not in k} == {
+        k: v for k, v in before.items() if "_s3" not in k
+    }
+    # Another setting renders every step; --force too.
+    proc = run_lipstim(*args[:-2], "--crf", "20", "-q", "-o", folder)
+    assert proc.returncode == 0 and proc.stdout == ""
+    changed = _stamp(folder, NAMES)
+    assert all(changed[n + ".mp4"][0] != after[n + ".mp4"][0] for n in NAMES)
+    proc = run_lipstim(*args[:-2], "--crf", "20", "--force", "-o", folder)
+    assert "kept" not in proc.stdout
+    assert all(_stamp(folder, NAMES)[n + ".mp4"][0] != changed[n + ".mp4"][0] for n in NAMES)
+
+
 def test_endpoints_are_byte_for_byte_lipstim_tracks(one_d, tmp_path):
     folder, _ = one_d
     for token, step in (("a/b/a", "aba-ada_s1"), ("a/d/a", "aba-ada_s4")):

@@ -63,6 +63,41 @@ def matrix(tmp_path_factory):
     return out
 
 
+def test_a_rerun_keeps_finished_pairs_and_renders_only_what_is_missing(offsets, tmp_path):
+    import shutil
+
+    folder = tmp_path / "set"
+    shutil.copytree(offsets, folder)  # keeps mtimes
+    names = [f"V-aga_A-aba_{o:+d}ms" for o in OFFSETS]
+    files = [n + x for n in names for x in (".mp4", ".json", ".TextGrid", ".tracks.csv")]
+
+    def stamp():
+        return {f: ((folder / f).stat().st_mtime_ns, (folder / f).read_bytes()) for f in files}
+
+    before = stamp()
+    args = ("mcgurk", "--visual", "g", "--audio", "b", "--context", "a_a",
+            "--offsets-ms", ",".join(map(str, OFFSETS)), "--size", "64x48",
+            "--audio-codec", "flac", "-o", folder)  # fmt: skip
+    proc = run_lipstim(*args)
+    assert proc.returncode == 0, proc.stderr
+    assert "rendered 0, kept 3 already rendered" in proc.stdout
+    assert stamp() == before
+    (folder / f"{names[2]}.mp4").unlink()  # an interrupted run
+    proc = run_lipstim(*args)
+    assert "rendered 1, kept 2" in proc.stdout
+    after = stamp()
+    assert {f: v[1] for f, v in after.items()} == {f: v[1] for f, v in before.items()}
+    assert {f: v for f, v in after.items() if names[2] not in f} == {
+        f: v for f, v in before.items() if names[2] not in f
+    }
+    # Another offset set keeps the pairs it shares; --force renders all again.
+    proc = run_lipstim(*args[:7], "--offsets-ms", "0,100", *args[9:])
+    assert "rendered 0, kept 2" in proc.stdout
+    proc = run_lipstim(*args, "--force")
+    assert proc.returncode == 0 and "kept" not in proc.stdout
+    assert all(stamp()[n + ".mp4"][0] != after[n + ".mp4"][0] for n in names)
+
+
 def test_offsets_names_and_sidecars(offsets):
     names = sorted(p.name for p in offsets.glob("*.mp4"))
     assert names == ["V-aga_A-aba_+0ms.mp4", "V-aga_A-aba_+100ms.mp4", "V-aga_A-aba_-100ms.mp4"]

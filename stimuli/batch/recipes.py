@@ -226,7 +226,8 @@ class McGurk:
         from stimuli.designs.mcgurk import render_mcgurk
 
         pair, source, prepared = self.prepare(out, settings)
-        render_mcgurk([pair], settings, source, prepared=prepared, face=face)
+        # force: the batch keeps its own finished markers (stimuli/batch/folder.py)
+        render_mcgurk([pair], settings, source, prepared=prepared, face=face, force=True)
         return prepared.placements[0].audio
 
     def audio(self, settings):

@@ -23,6 +23,8 @@ added with --align onset).  Positive offsets: the audio comes later than the vid
 The audio is aligned at the consonant release: the video's is the end of the visual
 consonant in its tracks, the audio's the stop burst found in the audio (docs/designs.md).
 --source recording reads TOKEN.wav + TOKEN.TextGrid (aba.wav, aba.TextGrid) from --recordings.
+Rerunning the same command renders only the pairs not finished yet (an interrupted run
+resumes); --force renders them all again.
 """
 
 
@@ -76,6 +78,12 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="render every pair again (default: keep pairs already rendered with the same "
+        "tracks, audio, settings and software)",
+    )
     render_options(p)
     speech_source_options(p, "--source", "source", ("espeak", "mbrola", "recording"), "espeak")
     return {"mcgurk": _mcgurk}
@@ -99,15 +107,17 @@ def _mcgurk(args) -> int:
         align=args.align,
     )
     update, close = progress(args.quiet)
+    kept = []
     try:
         paths = render_mcgurk(
-            pairs, settings(args), source, visual_timing=args.visual_timing, on_frame=update
-        )
+            pairs, settings(args), source, visual_timing=args.visual_timing, on_frame=update,
+            force=args.force, on_skip=kept.append,
+        )  # fmt: skip
     finally:
         close()
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
         congruent = sum(p.congruent for p in pairs)
-        set_summary(args.output, len(paths), report)
+        set_summary(args.output, len(paths), report, kept=len(kept))
         print(f"  {congruent} congruent, {len(pairs) - congruent} incongruent")
     return validation_status(args.output, report)

@@ -26,6 +26,8 @@ sweeps: any track channel (jaw_deg, orbicularis_oris, lip_closure), a bilateral 
   (risorius, zygomatic_major) or lip_rounding, lip_spreading, smile, jaw_opening; set to the
   value over the consonant, eased in and out from the vowels' midpoints.
 names: aba-ada_s1 .. aba-ada_s7; aba-ada_s2_w1 (consonant step 2, sweep step 1); aba_w1 ...
+rerunning the same command renders only the steps not finished yet (an interrupted run
+  resumes); --force renders them all again.
 """
 
 RENDER_EPILOG = """\
@@ -85,6 +87,12 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="render every step again (default: keep steps already rendered with the same "
+        "tracks, settings and software)",
+    )
     render_options(p)
 
     p = sub.add_parser(
@@ -133,15 +141,16 @@ def _continuum(args) -> int:
         sweeps=args.sweep,
     )
     update, close = progress(args.quiet)
+    kept = []
     try:
-        paths = render_continuum(plan, on_frame=update)
+        paths = render_continuum(plan, on_frame=update, force=args.force, on_skip=kept.append)
     finally:
         close()
     report = finish_continuum(plan, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
         axes = " x ".join(f"{ax.steps} {ax.kind} steps ({ax.spacing.name})" for ax in plan.axes)
         print(f"continuum {plan.stem}: {axes}; continuum.json")
-        set_summary(args.output, len(paths), report)
+        set_summary(args.output, len(paths), report, kept=len(kept))
     return validation_status(args.output, report)
 
 

@@ -30,6 +30,10 @@ consonant release), ``NAME.tracks.csv`` and ``NAME.TextGrid``; the folder gets
 for a metric spacing, ``metric`` and ``metric_value``; and the review pages and validation
 report.  In validation, the articulatory rules are informational (warnings) for every step that
 is not a pure token.
+
+**Rerunning resumes** (:mod:`stimuli.designs.resume`): each step's sidecar records a render
+key over its tracks, design record, settings, face and software; a rerun keeps every step
+whose key and file checksums match and renders the rest (``force`` renders all again).
 """
 
 from __future__ import annotations
@@ -390,6 +394,35 @@ def _input_label(plan: Continuum, step: Step) -> str:
 
 
 # --- rendering ------------------------------------------------------------------------------
+RESUME_COVERS = ("input", "design", "tracks", "settings",
+                 "face (name, origin, geometry, colours, landmarks, rig, its table)",
+                 "software versions")  # fmt: skip
+
+
+def step_key(
+    plan: Continuum, step: Step, settings: Settings, face_part: dict, versions: dict
+) -> str:
+    """The render key (:mod:`stimuli.designs.resume`) of ``step`` rendered with ``settings``,
+    the face ``face_part`` (:func:`~stimuli.designs.resume.face_record`) and the software
+    ``versions``: what the step's files depend on, its tracks included."""
+    from stimuli.designs.resume import FORMAT as RESUME_FORMAT
+    from stimuli.designs.resume import render_key, tracks_digest
+    from stimuli.designs.sidecar import settings_record
+
+    return render_key(
+        {
+            "format": RESUME_FORMAT,
+            "set": "continuum",
+            "input": _input_label(plan, step),
+            "design": design_record(plan, step),
+            "tracks": tracks_digest(step_tracks(plan, step)),
+            "settings": settings_record(settings),
+            "face": face_part,
+            "software": versions,
+        }
+    )
+
+
 def render_step(
     plan: Continuum,
     step: Step,
@@ -397,12 +430,15 @@ def render_step(
     settings: Settings,
     face,
     progress: Callable[[int, int], None] | None = None,
+    resume_key: str | None = None,
 ) -> dict:
     """Render one planned step to ``out`` (``.mp4``, with its sidecar, tracks and TextGrid)
-    and annotate its sidecar with the ``continuum`` and ``design`` records; returns the
-    sidecar.  ``settings`` must make the plan's tracks (its fps); the rest (view, size,
-    audio ...) is this stimulus's own (``lipstim batch`` renders each step with the
-    settings of its design row)."""
+    and annotate its sidecar with the ``continuum`` and ``design`` records (and a ``resume``
+    record for ``resume_key``); returns the sidecar.  ``settings`` must make the plan's tracks
+    (its fps); the rest (view, size, audio ...) is this stimulus's own (``lipstim batch``
+    renders each step with the settings of its design row)."""
+    from stimuli.designs.resume import resume_record
+
     out = Path(out)
     sidecar = render_stimulus(
         step_tracks(plan, step), out, settings, face=face, progress=progress,
@@ -411,19 +447,30 @@ def render_step(
     lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
     sidecar["continuum"] = step_record(plan, step, face, lead_in_s)
     sidecar["design"] = design_record(plan, step)
+    if resume_key is not None:
+        sidecar["resume"] = resume_record(resume_key, RESUME_COVERS)
     write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
     return sidecar
 
 
 def render_continuum(
-    plan: Continuum, on_frame: Callable[[str, int, int], None] | None = None
+    plan: Continuum,
+    on_frame: Callable[[str, int, int], None] | None = None,
+    force: bool = False,
+    on_skip: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Render every step (NAME.mp4, .json, .tracks.csv, .TextGrid), annotate its sidecar and
-    write ``continuum.json``; returns the sidecar paths in step order."""
+    write ``continuum.json``; returns the sidecar paths in step order.
+
+    A step already finished with the same render key (:func:`step_key`) and intact files is
+    kept as it is (``on_skip(name)`` is called); ``force`` renders every step again."""
+    from stimuli.designs.resume import face_record, finished
+    from stimuli.designs.sidecar import software_versions
     from stimuli.face.face import load_face
 
     s = plan.settings
     face = load_face(s.face)
+    face_part, versions = face_record(face, s), software_versions()
     paths, summary = [], []
     for step in plan.steps:
 
@@ -431,9 +478,16 @@ def render_continuum(
             if on_frame:
                 on_frame(name, done, total)
 
-        sidecar = render_step(plan, step, step.out, s, face=face, progress=progress)
-        record = sidecar["continuum"]
         path = step.out.with_suffix(".json")
+        key = step_key(plan, step, s, face_part, versions)
+        if not force and finished(path, key):
+            sidecar = json.loads(path.read_text(encoding="utf-8"))
+            if on_skip:
+                on_skip(step.out.name)
+        else:
+            sidecar = render_step(plan, step, step.out, s, face=face, progress=progress,
+                                  resume_key=key)  # fmt: skip
+        record = sidecar["continuum"]
         paths.append(path)
         summary.append(
             {

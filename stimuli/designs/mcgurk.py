@@ -30,6 +30,11 @@ samples were trimmed.
 **Names** (letters, digits, ``+ - _ .`` only): ``V-aga_A-aba_+100ms.mp4``, with
 ``_onset`` added for onset alignment (``V-aga_A-aba_+0ms_onset.mp4``).  Offsets are written
 with their sign and without trailing zeros (``-12.5ms``).
+
+**Rerunning resumes** (:mod:`stimuli.designs.resume`): each pair's sidecar records a render
+key over the visual tracks, the placed audio's samples, the pair and offset, the speech
+records, settings, face and software; a rerun keeps every pair whose key and file checksums
+match and renders the rest (``force`` renders all again).
 """
 
 from __future__ import annotations
@@ -300,6 +305,48 @@ def prepare_mcgurk(
     return Prepared(speech, tracks, timing, placements, visual_timing)
 
 
+RESUME_COVERS = ("pair (visual, audio, context, offset, alignment)", "visual tracks",
+                 "placed audio samples", "speech records", "settings",
+                 "face (name, origin, geometry, colours, landmarks, rig, its table)",
+                 "software versions")  # fmt: skip
+
+
+PAIR_KEY_FIELDS = ("visual", "audio", "before", "after", "offset_ms", "align")
+
+
+def pair_key(
+    p: Pair, prepared: Prepared, index: int, settings: Settings, source_name: str,
+    face_part: dict, versions: dict,
+) -> str:  # fmt: skip
+    """The render key (:mod:`stimuli.designs.resume`) of pair ``p`` (the ``index``-th of
+    ``prepared``) with ``settings`` (before its audio is set), speech from ``source_name``,
+    the face ``face_part`` and the software ``versions``."""
+    from stimuli.designs.resume import FORMAT as RESUME_FORMAT
+    from stimuli.designs.resume import audio_digest, render_key, speech_record, tracks_digest
+    from stimuli.designs.sidecar import settings_record
+
+    place = prepared.placements[index]
+    return render_key(
+        {
+            "format": RESUME_FORMAT,
+            "set": "mcgurk",
+            "pair": {k: getattr(p, k) for k in PAIR_KEY_FIELDS} | {"name": p.name},
+            "visual_timing": prepared.visual_timing,
+            "tracks": tracks_digest(prepared.tracks[p.visual]),
+            "placed_audio": audio_digest(place.audio),
+            "placement": place.record(),
+            "speech": {
+                "source": source_name,
+                "visual": speech_record(prepared.speech[p.visual]),
+                "audio": speech_record(prepared.speech[p.audio]),
+            },
+            "settings": settings_record(settings),
+            "face": face_part,
+            "software": versions,
+        }
+    )
+
+
 def render_mcgurk(
     pairs: Sequence[Pair],
     settings: Settings,
@@ -308,13 +355,18 @@ def render_mcgurk(
     on_frame: Callable[[str, int, int], None] | None = None,
     prepared: Prepared | None = None,
     face=None,
+    force: bool = False,
+    on_skip: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Render every pair; returns the sidecar paths in order.
 
     All speech is made (or read) and every placement checked before the first render
     (:func:`prepare_mcgurk`; pass ``prepared`` to reuse one), so a missing recording or an
-    offset that would cut speech fails at once.  ``face``: an already loaded face."""
-    from stimuli.designs.sidecar import update_sidecar
+    offset that would cut speech fails at once.  ``face``: an already loaded face.  A pair
+    already finished with the same render key (:func:`pair_key`) and intact files is kept
+    as it is (``on_skip(name)`` is called); ``force`` renders every pair again."""
+    from stimuli.designs.resume import face_record, finished, resume_record
+    from stimuli.designs.sidecar import software_versions, update_sidecar
     from stimuli.face.face import load_face
 
     if prepared is None:
@@ -323,8 +375,15 @@ def render_mcgurk(
     speech, tracks, timing = prepared.speech, prepared.tracks, prepared.timing
     placements = prepared.placements
     face = face or load_face(settings.face)
+    face_part, versions = face_record(face, settings), software_versions()
     paths = []
-    for p, place in zip(pairs, placements, strict=True):
+    for i, (p, place) in enumerate(zip(pairs, placements, strict=True)):
+        key = pair_key(p, prepared, i, settings, source.name, face_part, versions)
+        if not force and finished(p.out.with_suffix(".json"), key):
+            if on_skip:
+                on_skip(p.out.name)
+            paths.append(p.out.with_suffix(".json"))
+            continue
         s = replace(settings, audio=place.audio, audio_offset_ms=p.offset_ms)
 
         def progress(done, total, name=p.out.name):
@@ -376,6 +435,7 @@ def render_mcgurk(
                 "design": design,
                 "timing": timing[p.visual],
                 "audio": {"source": source.name, "speech": speech[p.audio].record},
+                "resume": resume_record(key, RESUME_COVERS),
             },
         )
         paths.append(p.out.with_suffix(".json"))

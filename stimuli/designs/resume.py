@@ -22,6 +22,10 @@ written).  Anything else (no sidecar, another key, a missing or changed file) re
 token again.  An interrupted run leaves only finished files (every file is written
 atomically, the sidecar last), so a rerun picks up where it stopped.
 
+``lipstim vcv``, ``lipstim continuum`` and ``lipstim mcgurk`` resume this way.  A continuum
+step's or a McGurk pair's key covers its tracks (:func:`tracks_digest`) rather than its text,
+and a McGurk pair's also the placed audio's samples (:func:`audio_digest`) and offset.
+
 lipstim's own code and data tables (views, lights, materials) are covered only through its
 version: after changing them without changing the version, render again with ``--force``.
 """
@@ -71,19 +75,53 @@ def face_fingerprint(face) -> str | None:
     return h.hexdigest()
 
 
+def face_record(face, settings) -> dict:
+    """What of the face goes into a key: the settings' face name, :func:`face_fingerprint`
+    and its TOML table (None for no face)."""
+    from stimuli.designs.stimulus import face_table
+
+    return {
+        "name": settings.face,
+        "fingerprint": face_fingerprint(face),
+        "table": face_table(settings) if face is not None else None,
+    }
+
+
+def tracks_digest(tracks) -> str:
+    """sha256 (hex) of a :class:`~coarticulation.tracks.Tracks`: its frame rate, channels,
+    method, parameters and segments (canonical JSON), then its values (float64 bytes)."""
+    import dataclasses
+
+    import numpy as np
+
+    head = {
+        "fps": str(tracks.fps),
+        "channels": list(tracks.channels),
+        "method": tracks.method,
+        "params": tracks.params,
+        "segments": [dataclasses.asdict(seg) for seg in tracks.segments],
+    }
+    h = hashlib.sha256(json.dumps(head, sort_keys=True, default=str).encode())
+    h.update(np.ascontiguousarray(tracks.values, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def audio_digest(audio) -> dict | None:
+    """sha256 (hex) and rate of an :class:`~stimuli.encode.audio.Audio`'s int16 samples."""
+    if audio is None:
+        return None
+    import numpy as np
+
+    samples = np.ascontiguousarray(audio.samples)
+    return {"samples_sha256": hashlib.sha256(samples.tobytes()).hexdigest(), "rate_hz": audio.rate}
+
+
 def speech_record(speech) -> dict | None:
     """What of a token's speech (:class:`~stimuli.designs.speech_audio.SpeechAudio`) goes
     into its key: the samples' sha256 and rate, and its sidecar record."""
     if speech is None:
         return None
-    import numpy as np
-
-    samples = np.ascontiguousarray(speech.audio.samples)
-    return {
-        "samples_sha256": hashlib.sha256(samples.tobytes()).hexdigest(),
-        "rate_hz": speech.audio.rate,
-        "record": speech.record,
-    }
+    return {**audio_digest(speech.audio), "record": speech.record}
 
 
 def render_key(parts: dict) -> str:
@@ -92,9 +130,9 @@ def render_key(parts: dict) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def resume_record(key: str) -> dict:
-    """The sidecar's ``resume`` record."""
-    return {"format": FORMAT, "key": key, "covers": list(COVERS)}
+def resume_record(key: str, covers: tuple[str, ...] = COVERS) -> dict:
+    """The sidecar's ``resume`` record: ``covers`` says what the key was made of."""
+    return {"format": FORMAT, "key": key, "covers": list(covers)}
 
 
 def finished(sidecar_path: str | Path, key: str) -> bool:

@@ -34,7 +34,7 @@ import numpy as np
 
 from stimuli.designs.resume import FORMAT as RESUME_FORMAT
 from stimuli.designs.resume import (
-    face_fingerprint,
+    face_record,
     finished,
     render_key,
     resume_record,
@@ -199,7 +199,6 @@ def render_vcv_set(
     Resuming: a token whose sidecar holds the same render key (:func:`token_key`) and whose
     files all match their checksums is kept as it is (not rendered, not rewritten;
     ``on_skip(name)`` is called); ``force`` renders every token again."""
-    from stimuli.designs.stimulus import face_table
     from stimuli.face.face import load_face
 
     tokens = [
@@ -213,11 +212,7 @@ def render_vcv_set(
             if t.copy_of is None:
                 speech[t.out] = audio.speech(t.text, rate=round(settings.rate * t.rate_factor, 6))
     face = load_face(settings.face)
-    face_part = {
-        "name": settings.face,
-        "fingerprint": face_fingerprint(face),
-        "table": face_table(settings) if face is not None else None,
-    }
+    face_part = face_record(face, settings)
     versions = software_versions()
     paths = []
     for t in tokens:
