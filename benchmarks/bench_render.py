@@ -2,7 +2,7 @@
 the same mesh, the same camera and the same machine, in one run.
 
     .venv/bin/python benchmarks/bench_render.py [--frames 60] [--rounds 3]
-        [--sizes 640x480,1280x720] [--gl egl|osmesa]
+        [--sizes 640x480,1280x720] [--gl egl|osmesa] [--face NAME|FACE.toml]
 
 Rows (per size):
 
@@ -53,6 +53,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--sizes", default="640x480,1280x720")
     ap.add_argument("--gl", default=None)
+    ap.add_argument("--face", default="default", help="a built-in face or a face TOML")
     ap.add_argument(
         "--rows",
         default="lipstim-msaa4,lipstim-msaa4-full,lipstim-ssaa2,floor-msaa4,floor-msaa4-reduced,"
@@ -66,14 +67,14 @@ def main() -> None:
     from stimuli.encode.colour import output
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.face import load_face
+    from stimuli.face.params import load_face_table
     from stimuli.render.baselines import FloorRenderer, NaiveRenderer
     from stimuli.render.renderer import FaceRenderer
     from stimuli.render.scene import frame_camera, load_lighting, load_view
     from stimuli.render.vertices import normal_topology, vertex_block
-    from visemes.datafiles import load_table
 
-    face = load_face()
-    table = dict(load_table("stimuli.face", "default").data)
+    face = load_face(args.face)
+    table = dict(load_face_table(args.face).data)
     values = [
         {"jaw_deg": 14.0 * (0.5 - 0.5 * math.cos(i / 9)), "orbicularis_oris": 0.3 * (i % 7) / 6}
         for i in range(args.frames)
@@ -98,7 +99,7 @@ def main() -> None:
     ms = lambda xs: 1000 * statistics.median(xs)  # noqa: E731
 
     print(f"machine   {machine()}")
-    print(f"mesh      {n_verts} vertices, {n_tris} triangles in {len(names)} parts; "
+    print(f"mesh      face {face.name}: {n_verts} vertices, {n_tris} triangles in {len(names)} parts; "
           f"{args.frames} frames, best of {args.rounds} rounds")  # fmt: skip
     for size_text in args.sizes.split(","):
         width, height = (int(v) for v in size_text.split("x"))
