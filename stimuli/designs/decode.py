@@ -4,9 +4,9 @@ The encoder (:mod:`stimuli.encode.ffmpeg`) writes Y'CbCr with the BT.709 matrix 
 ("tv") range.  Decoding here undoes exactly that, explicitly: swscale with the BT.709 matrix,
 limited range in, full range out, bicubic chroma upsampling (swscale puts the chroma
 where the encoder sites it, "left": a test checks a decoded one-pixel line stays centred)
-with accurate rounding, and the bit-exact flag, so the same file always gives the same pixels.  The result is ``(H, W, 3)``
-uint8 R'G'B' in the file's transfer function (BT.709 OETF for lipstim videos; see
-:mod:`stimuli.designs.light` to get linear light).
+with accurate rounding, and the bit-exact flag, so the same file always gives the same
+pixels.  The result is ``(H, W, 3)`` uint8 R'G'B' in the file's transfer function (BT.709
+OETF for lipstim videos; see :mod:`stimuli.designs.light` to get linear light).
 """
 
 from __future__ import annotations

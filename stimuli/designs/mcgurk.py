@@ -315,17 +315,16 @@ PAIR_KEY_FIELDS = ("visual", "audio", "before", "after", "offset_ms", "align")
 
 
 def pair_key(
-    p: Pair, prepared: Prepared, index: int, settings: Settings, source_name: str,
+    p: Pair, place: Placement, prepared: Prepared, settings: Settings, source_name: str,
     face_part: dict, versions: dict,
 ) -> str:  # fmt: skip
-    """The render key (:mod:`stimuli.designs.resume`) of pair ``p`` (the ``index``-th of
-    ``prepared``) with ``settings`` (before its audio is set), speech from ``source_name``,
-    the face ``face_part`` and the software ``versions``."""
+    """The render key (:mod:`stimuli.designs.resume`) of pair ``p``, placed at ``place``,
+    with the tracks and speech of ``prepared`` and ``settings`` (before its audio is set),
+    speech from ``source_name``, the face ``face_part`` and the software ``versions``."""
     from stimuli.designs.resume import FORMAT as RESUME_FORMAT
     from stimuli.designs.resume import audio_digest, render_key, speech_record, tracks_digest
     from stimuli.designs.sidecar import settings_record
 
-    place = prepared.placements[index]
     return render_key(
         {
             "format": RESUME_FORMAT,
@@ -377,8 +376,8 @@ def render_mcgurk(
     face = face or load_face(settings.face)
     face_part, versions = face_record(face, settings), software_versions()
     paths = []
-    for i, (p, place) in enumerate(zip(pairs, placements, strict=True)):
-        key = pair_key(p, prepared, i, settings, source.name, face_part, versions)
+    for p, place in zip(pairs, placements, strict=True):
+        key = pair_key(p, place, prepared, settings, source.name, face_part, versions)
         if not force and finished(p.out.with_suffix(".json"), key):
             if on_skip:
                 on_skip(p.out.name)

@@ -17,11 +17,11 @@ process, which writes every requested file from that one stream:
 Both use the BT.709 R'G'B' -> Y'CbCr matrix in limited range, with the stream tagged bt709
 (``color_space``, ``color_primaries``, ``color_transfer``); without the explicit matrix ffmpeg
 would use BT.601.  The 4:2:0 chroma is sited "left" (:data:`CHROMA_LOCATION`), where H.264
-decoders and players put it.  Settings that affect the bytes are fixed (thread counts, bitexact muxing),
-so the same frames give the same files.  Audio comes in as a WAV already placed on the
-video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and muxes it; or, for
-a re-encoded copy of a video (degradations), the input's audio stream is copied unchanged
-(``audio_copy``).
+decoders and players put it.  Settings that affect the bytes are fixed (thread counts,
+bitexact muxing), so the same frames give the same files.  Audio comes in as a WAV already
+placed on the video's timeline (:mod:`stimuli.encode.audio`), so ffmpeg only encodes and
+muxes it; or, for a re-encoded copy of a video (degradations), the input's audio stream is
+copied unchanged (``audio_copy``).
 
 ffmpeg runs in its own process and a writer thread feeds its pipe
 (:class:`~stimuli.encode.background.Background`), so the render loop never waits on the
