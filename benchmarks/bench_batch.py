@@ -1,9 +1,11 @@
 """Batch benchmark: an N-stimulus design rendered with 1 and 2 (or more) local workers.
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_batch.py [--n 100] [--size 64x48]
-        [--workers 1,2] [--repeat 1] [--sample-every 10] [--keep DIR] [--json FILE]
+        [--antialias ssaa2|msaa4|none] [--workers 1,2] [--repeat 1] [--sample-every 10]
+        [--keep DIR] [--json FILE]
 
-Reports, for each worker count: wall time, stimuli per second, the speed-up over the first
+Reports, for each worker count: wall time, stimuli and frames per second (the frames every
+stimulus's sidecar counts, over the wall time), the speed-up over the first
 worker count, each worker's peak RSS (psutil, sampled in the batch process after every
 ``--sample-every`` stimuli, and the worker's own ru_maxrss), and whether memory stays bounded
 over the run (each worker's RSS at its last sample against its first sample after warm-up).
@@ -27,7 +29,7 @@ from pathlib import Path
 from machine import describe as machine  # benchmarks/machine.py
 
 
-def design_text(n: int, size: tuple[int, int]) -> str:
+def design_text(n: int, size: tuple[int, int], antialias: str | None = None) -> str:
     """A design with N distinct VCV (then VCVCV) tokens as one text factor."""
     from stimuli.batch.params import _letters
 
@@ -40,6 +42,7 @@ def design_text(n: int, size: tuple[int, int]) -> str:
     return (
         f'[experiment]\nname = "bench-{n}"\n[factors]\ntext = [{levels}]\n'
         f"[settings]\nsize = [{size[0]}, {size[1]}]\n"
+        + (f'antialias = "{antialias}"\n' if antialias else "")
     )
 
 
@@ -73,6 +76,8 @@ def run(design, out: Path, workers: int, every: int) -> dict:
     wall = time.perf_counter() - t0
     cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+    sidecars = [json.loads(p.read_text()) for p in out.glob("*.json")]
+    frames = sum(d["frame_count"] for d in sidecars if isinstance(d, dict) and "frame_count" in d)
     peaks: dict[int, float] = {}
     for o in report["stimuli"]:
         w = o.get("worker") or {}
@@ -84,6 +89,8 @@ def run(design, out: Path, workers: int, every: int) -> dict:
         "stimuli": len(report["stimuli"]),
         "failed": report["counts"]["failed"],
         "stimuli_per_s": round(len(report["stimuli"]) / wall, 3),
+        "frames": frames,
+        "frames_per_s": round(frames / wall, 1),
         "worker_cpu_s": round(cpu, 1),  # workers and their ffmpeg, user + system
         "cores_used": round(cpu / wall, 2),
         "load_before": round(load_before, 2),
@@ -101,6 +108,7 @@ def main() -> None:
     )
     ap.add_argument("--n", type=int, default=100, help="stimuli in the design (default 100)")
     ap.add_argument("--size", default="64x48", help="WIDTHxHEIGHT (default 64x48)")
+    ap.add_argument("--antialias", default=None, help="ssaa2, msaa4 or none (default: ssaa2)")
     ap.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
     ap.add_argument("--sample-every", type=int, default=10, help="RSS sample interval (stimuli)")
     ap.add_argument(
@@ -116,10 +124,11 @@ def main() -> None:
     base = args.keep or Path(tempfile.mkdtemp(prefix="lipstim-bench-batch-"))
     base.mkdir(parents=True, exist_ok=True)
     path = base / "design.toml"
-    path.write_text(design_text(args.n, size))
+    path.write_text(design_text(args.n, size, args.antialias))
     design = load_design(path)
     print(f"machine: {machine()}")
-    print(f"design: {args.n} stimuli (VCV tokens), {size[0]}x{size[1]}, 30 fps")
+    print(f"design: {args.n} stimuli (VCV tokens), {size[0]}x{size[1]}, 30 fps, "
+          f"anti-aliasing {args.antialias or 'ssaa2 (default)'}")  # fmt: skip
     counts = [int(v) for v in args.workers.split(",")]
     runs: dict[int, list[dict]] = {w: [] for w in counts}
     for rep in range(args.repeat):
@@ -128,17 +137,18 @@ def main() -> None:
             runs[w].append(r)
             print(
                 f"  run {rep + 1}, {w} worker(s): {r['wall_s']:.1f} s, "
-                f"{r['stimuli_per_s']:.2f} stimuli/s, {r['cores_used']:.2f} cores busy, "
+                f"{r['stimuli_per_s']:.2f} stimuli/s, {r['frames_per_s']:.1f} frames/s, "
+                f"{r['cores_used']:.2f} cores busy, "
                 f"load average before {r['load_before']:.2f}, {r['failed']} failed"
             )
     best = {w: min(rs, key=lambda r: r["wall_s"]) for w, rs in runs.items()}
     base_wall = best[counts[0]]["wall_s"]
     print()
     print(
-        "| workers | best wall s | median wall s | stimuli/s (best) | speed-up (best) "
-        "| cores busy | peak RSS per worker, MiB | RSS drift per worker, MiB |"
+        "| workers | best wall s | median wall s | stimuli/s (best) | frames/s (best) "
+        "| speed-up (best) | cores busy | peak RSS per worker, MiB | RSS drift per worker, MiB |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for w in counts:
         r = best[w]
         drift = []
@@ -150,6 +160,7 @@ def main() -> None:
         peaks = ", ".join(f"{v:.0f}" for v in r["worker_peak_rss_mb"].values())
         print(
             f"| {w} | {r['wall_s']:.1f} | {median:.1f} | {r['stimuli_per_s']:.2f} | "
+            f"{r['frames_per_s']:.1f} | "
             f"{r['speed_up']:.2f}x | {r['cores_used']:.2f} | {peaks} | {', '.join(drift) or 'n/a'} |"
         )
     for w in counts:

@@ -112,14 +112,51 @@ def test_every_shipped_view_and_text_factor(tmp_path):
     assert d.stimuli[-1].id == "AA1-M-AA1_mouth" and d.stimuli[-1].text == "AA1 M AA1"
 
 
+def test_rendering_presets_are_factors_and_settings(tmp_path):
+    d = load_design(
+        write(
+            tmp_path,
+            '[factors]\nconsonant = ["b"]\nlighting = ["studio", "flat"]\n'
+            'background = ["grey18", "black"]\n[settings]\nantialias = "msaa4"\n'
+            'detail = "full"\n',
+        )
+    )
+    assert [s.id for s in d.stimuli] == [
+        "aba_studio_bg-grey18", "aba_studio_bg-black", "aba_flat_bg-grey18", "aba_flat_bg-black",
+    ]  # fmt: skip
+    got = [(s.settings.lighting, s.settings.background) for s in d.stimuli]
+    assert got == [("studio", "grey18"), ("studio", "black"), ("flat", "grey18"), ("flat", "black")]
+    assert {(s.settings.antialias, s.settings.detail) for s in d.stimuli} == {("msaa4", "full")}
+
+
 @pytest.mark.parametrize(
     "text, key, words",
     [
         ('[factorz]\nconsonant = ["b"]', "factorz", ["allowed: experiment, factors"]),
         (
+            '[factors]\nconsonant = ["b"]\ncolour = ["x"]',
+            "factors.colour",
+            ["allowed:", "view", "lighting", "background", "antialias", "detail"],
+        ),
+        (
             '[factors]\nconsonant = ["b"]\nlighting = ["x"]',
-            "factors.lighting",
-            ["allowed:", "view"],
+            "factors.lighting[0]",
+            ["lighting preset", "allowed: studio, flat"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\nbackground = ["grey18", "blue"]',
+            "factors.background[1]",
+            ["allowed: grey18, black, white, green"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\nantialias = "fxaa"',
+            "settings.antialias",
+            ["allowed: ssaa2, msaa4, none"],
+        ),
+        (
+            '[factors]\nconsonant = ["b"]\n[settings]\ndetail = "low"',
+            "settings.detail",
+            ["allowed: full, reduced"],
         ),
         ('[factors]\nconsonant = ["b", "q"]', "factors.consonant[1]", ["'q'", "allowed:", "th"]),
         (

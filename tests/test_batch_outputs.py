@@ -300,3 +300,26 @@ def test_dask_writes_the_same_bytes_for_a_design_with_degradations(deg, tmp_path
     assert stimulus_files(out) == stimulus_files(out_ref)
     for name in ("conditions.csv", "timeline.json", "stimuli.csv"):
         assert (out / name).read_bytes() == (out_ref / name).read_bytes()
+
+
+def test_rendering_presets_reach_the_frames(tmp_path):
+    # A background factor and fixed 4x MSAA: the sidecars say what was drawn, and the
+    # decoded corner pixel (bare background) is the preset's colour through the BT.709 OETF
+    # in limited range: black gives Y' 16; grey18 (linear 0.18) gives
+    # 16 + 219 * (1.099 * 0.18 ** 0.45 - 0.099) = 16 + 219 * 0.4090 = 105.6.
+    folder = tmp_path / "presets"
+    folder.mkdir()
+    (folder / "design.toml").write_text(
+        '[factors]\nconsonant = ["b"]\nbackground = ["grey18", "black"]\n'
+        '[settings]\nsize = [64, 48]\nantialias = "msaa4"\nlighting = "flat"\n'
+    )
+    out = folder / "out"
+    proc = run_lipstim("batch", folder / "design.toml", "-o", out)
+    assert proc.returncode == 0, proc.stderr
+    for sid, y_expected in (("aba_bg-grey18", 105.6), ("aba_bg-black", 16)):
+        renderer = json.loads((out / f"{sid}.json").read_text())["render"]
+        assert renderer["antialias"] == "msaa4" and renderer["msaa_samples"] == 4
+        assert renderer["lighting"]["preset"] == "flat"
+        assert renderer["background"]["preset"] == sid.split("bg-")[1]
+        y = decode_luma(out / f"{sid}.mp4")[0].astype(float)
+        assert abs(y[:4, :4].mean() - y_expected) <= 1.0, (sid, y[:4, :4].mean())

@@ -119,9 +119,25 @@ def _text(value, ctx):
     return text
 
 
-def _view(value, ctx):
-    views = list(load_table("stimuli.render", "views").section("views"))
-    return _choice(value, views, "view")
+def _render_preset(table: str, what: str) -> Callable[[Any, Context], str]:
+    """A parser for a preset name of the shipped ``stimuli/render/data/TABLE.toml``."""
+
+    def parse(value, ctx):
+        return _choice(value, list(load_table("stimuli.render", table).section(table)), what)
+
+    return parse
+
+
+_view = _render_preset("views", "view")
+_lighting = _render_preset("lights", "lighting preset")
+_background = _render_preset("backgrounds", "background preset")
+_detail = _render_preset("detail", "level of detail")
+
+
+def _antialias(value, ctx):
+    from stimuli.render.renderer import ANTIALIASING
+
+    return _choice(value, list(ANTIALIASING), "anti-aliasing")
 
 
 def _fps(value, ctx):
@@ -286,6 +302,10 @@ PARAMS: tuple[Param, ...] = (
     Param("vowel", None, _vowel, str, "{vcv}"),
     Param("text", None, _text, lambda t: t.replace("/", "").replace(" ", "-"), "{text}"),
     Param("view", "view", _view, str, "{view}"),
+    Param("lighting", "lighting", _lighting, str, "{lighting}"),
+    Param("background", "background", _background, str, "bg-{background}"),
+    Param("antialias", "antialias", _antialias, str, "{antialias}"),
+    Param("detail", "detail", _detail, str, "detail-{detail}"),
     Param("fps", "fps", _fps, _fps_token, "{fps}fps"),
     Param("rate", "rate", _rate, _plain, "rate{rate}"),
     Param("size", "size", _size, lambda s: f"{s[0]}x{s[1]}", "{size}"),
