@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def pytest_configure(config):
-    """One level-of-detail cache for the whole run (inherited by every subprocess), outside
-    the user's own: each run computes its reductions afresh and leaves ~/.cache alone."""
+    """One disk cache (level-of-detail reductions, colour tables) for the whole run, inherited
+    by every subprocess and outside the user's own: each run computes them afresh and leaves
+    ~/.cache alone."""
     if "LIPSTIM_CACHE" not in os.environ:
         import tempfile
 

@@ -12,6 +12,11 @@ only *builds* tables, once: a transfer table sampled at L = (k / (N - 1))**2 (de
 curves are steep), which the renderer's resolve pass interpolates on the GPU, and the exact
 256-entry inverse of each 8-bit encoding.  Tests verify the tables against colour-science's
 own functions and the rendered code values against the standards' formulas.
+
+The tables are kept in lipstim's disk cache (:mod:`visemes.cache`, ``colour/``), keyed by
+the transfer, the table size and colour-science's version: importing colour-science takes
+0.6-1 s (it imports matplotlib), a third of a short ``lipstim say``, so a process whose
+tables are cached never imports it.  A cached table is the same array, to the bit.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from stimuli.render.outputs import Output
+from visemes.cache import cached_array
 from visemes.errors import LipstimError
 
 TABLE_SIZE = 4096
@@ -54,6 +60,24 @@ def _decode(transfer: str, code: np.ndarray) -> np.ndarray:
     raise LipstimError(f"unknown transfer '{transfer}'; valid: srgb, bt709")
 
 
+def _cached_table(kind: str, transfer: str, size: int, compute) -> np.ndarray:
+    """``compute()``, a ``(size,)`` float32 table non-decreasing in [0, 1], through the disk
+    cache; read-only."""
+    from importlib.metadata import version
+
+    if transfer not in TRANSFERS or transfer == "linear":
+        raise LipstimError(f"unknown transfer '{transfer}'; valid: srgb, bt709 (or linear for EXR)")
+
+    def valid(t: np.ndarray) -> bool:
+        return (t.shape == (size,) and t.dtype == np.float32 and bool(np.all(np.isfinite(t)))
+                and t.min() >= 0.0 and t.max() <= 1.0 and bool(np.all(np.diff(t) >= 0)))  # fmt: skip
+
+    key = f"{kind}-{transfer}-{size}-colour-science-{version('colour-science')}"
+    table = cached_array("colour", key, compute, valid)
+    table.flags.writeable = False
+    return table
+
+
 @lru_cache(maxsize=8)
 def transfer_table(transfer: str, size: int = TABLE_SIZE) -> np.ndarray:
     """``(size,)`` float32 code values in [0, 1] of ``transfer`` at L = (k / (size - 1))**2.
@@ -62,18 +86,22 @@ def transfer_table(transfer: str, size: int = TABLE_SIZE) -> np.ndarray:
     0.0002 of an 8-bit and 0.05 of a 16-bit sRGB code; for BT.709 within 0.04 of an 8-bit
     code, the worst case being the interval holding the OETF's small step at L = 0.018.
     """
-    u = np.arange(size, dtype=np.float64) / (size - 1)
-    table = _encode(transfer, u * u).astype(np.float32)
-    table.flags.writeable = False
-    return table
+
+    def compute():
+        u = np.arange(size, dtype=np.float64) / (size - 1)
+        return _encode(transfer, u * u).astype(np.float32)
+
+    return _cached_table("transfer", transfer, size, compute)
 
 
 @lru_cache(maxsize=8)
 def inverse_table(transfer: str) -> np.ndarray:
     """``(256,)`` float32 linear light of each 8-bit code of ``transfer``."""
-    table = _decode(transfer, np.arange(256, dtype=np.float64) / 255.0).astype(np.float32)
-    table.flags.writeable = False
-    return table
+
+    def compute():
+        return _decode(transfer, np.arange(256, dtype=np.float64) / 255.0).astype(np.float32)
+
+    return _cached_table("inverse", transfer, 256, compute)
 
 
 def output(name: str, transfer: str, dtype: str) -> Output:

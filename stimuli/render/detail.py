@@ -29,8 +29,8 @@ lipstim's interpretation (not from the papers): a collapse ``u -> v`` is allowed
 
 The presets (``stimuli/render/data/detail.toml``) give the limits in output pixels; the
 renderer converts them to mm at the face.  Reductions are cached on disk by a hash of all
-their inputs (``$LIPSTIM_CACHE``, else ``$XDG_CACHE_HOME/lipstim``, else
-``~/.cache/lipstim``); the same inputs always give the same triangles, cached or not.
+their inputs (:mod:`visemes.cache`: ``$LIPSTIM_CACHE``, else ``$XDG_CACHE_HOME/lipstim``,
+else ``~/.cache/lipstim``); the same inputs always give the same triangles, cached or not.
 
 No OpenGL here; :class:`stimuli.render.renderer.FaceRenderer` uses the result.
 """
@@ -40,8 +40,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -49,6 +47,7 @@ from pathlib import Path
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from visemes.cache import cached_array
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 
@@ -143,40 +142,15 @@ def reference_pose_values(channels: Sequence[str], presets: str | Path = "detail
     return out
 
 
-def cache_dir() -> Path:
-    """Where reductions are cached (``$LIPSTIM_CACHE``, ``$XDG_CACHE_HOME/lipstim``, or
-    ``~/.cache/lipstim``), plus ``detail/``."""
-    root = os.environ.get("LIPSTIM_CACHE")
-    if not root:
-        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-        root = str(Path(xdg) / "lipstim")
-    return Path(root) / "detail"
-
-
 def _cached(key: str, n_vertices: int, compute) -> np.ndarray:
-    """``compute()`` through the disk cache: a cached file that cannot be read, or that is not
-    a valid (K, 3) index array for ``n_vertices``, is recomputed; a cache that cannot be
-    written is skipped (the result is the same either way)."""
-    path = cache_dir() / f"{key}.npy"
-    try:
-        faces = np.load(path, allow_pickle=False)
-        if (faces.ndim == 2 and faces.shape[1] == 3 and faces.dtype == np.int64
-                and (faces.size == 0 or (faces.min() >= 0 and faces.max() < n_vertices))):  # fmt: skip
-            return faces
-    except (OSError, ValueError):
-        pass
-    faces = compute()
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, faces, allow_pickle=False)
-        os.replace(tmp, path)
-    except OSError:  # full or read-only: no cache this time, and no partial file left
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-    return faces
+    """``compute()`` through the disk cache (:mod:`visemes.cache`, ``detail/``): a cached
+    array that is not a valid (K, 3) int64 index array for ``n_vertices`` is recomputed."""
+
+    def valid(faces: np.ndarray) -> bool:
+        return (faces.ndim == 2 and faces.shape[1] == 3 and faces.dtype == np.int64
+                and (faces.size == 0 or (faces.min() >= 0 and faces.max() < n_vertices)))  # fmt: skip
+
+    return cached_array("detail", key, compute, valid)
 
 
 def mouth_keep(vertices: np.ndarray, landmarks: Mapping, radius_mm: float) -> np.ndarray:
