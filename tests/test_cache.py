@@ -56,10 +56,14 @@ def test_colour_tables_come_from_the_cache_bit_for_bit(tmp_path, monkeypatch):
         }
         ver = version("colour-science")
         for key, table in fresh.items():
-            path = tmp_path / "colour" / f"{key}-colour-science-{ver}.npy"
+            path = tmp_path / "colour" / f"{key}-{colour.TABLE_SCHEME}-colour-science-{ver}.npy"
             assert np.load(path).tobytes() == table.tobytes(), key
         # An implausible table (decreasing) is not used: computed again, the same bits.
-        path = tmp_path / "colour" / f"transfer-srgb-4096-colour-science-{ver}.npy"
+        path = (
+            tmp_path
+            / "colour"
+            / f"transfer-srgb-4096-{colour.TABLE_SCHEME}-colour-science-{ver}.npy"
+        )
         np.save(path, fresh["transfer-srgb-4096"][::-1].copy())
         colour.transfer_table.cache_clear()
         assert colour.transfer_table("srgb").tobytes() == fresh["transfer-srgb-4096"].tobytes()

@@ -14,7 +14,8 @@ curves are steep), which the renderer's resolve pass interpolates on the GPU, an
 own functions and the rendered code values against the standards' formulas.
 
 The tables are kept in lipstim's disk cache (:mod:`visemes.cache`, ``colour/``), keyed by
-the transfer, the table size and colour-science's version: importing colour-science takes
+the transfer, the table size, how it is sampled (:data:`TABLE_SCHEME`) and colour-science's
+version: importing colour-science takes
 0.6-1 s (it imports matplotlib), a third of a short ``lipstim say``, so a process whose
 tables are cached never imports it.  A cached table is the same array, to the bit.
 """
@@ -31,6 +32,9 @@ from visemes.cache import cached_array
 from visemes.errors import LipstimError
 
 TABLE_SIZE = 4096
+# How transfer tables are sampled (L = (k / (N - 1))**2) and inverses made (code / 255):
+# part of their cache key, so change it whenever either changes.
+TABLE_SCHEME = "sqrt-spaced-1"
 # transfer -> description recorded in sidecars
 TRANSFERS = {
     "srgb": "IEC 61966-2-1 sRGB (inverse EOTF)",
@@ -72,7 +76,7 @@ def _cached_table(kind: str, transfer: str, size: int, compute) -> np.ndarray:
         return (t.shape == (size,) and t.dtype == np.float32 and bool(np.all(np.isfinite(t)))
                 and t.min() >= 0.0 and t.max() <= 1.0 and bool(np.all(np.diff(t) >= 0)))  # fmt: skip
 
-    key = f"{kind}-{transfer}-{size}-colour-science-{version('colour-science')}"
+    key = f"{kind}-{transfer}-{size}-{TABLE_SCHEME}-colour-science-{version('colour-science')}"
     table = cached_array("colour", key, compute, valid)
     table.flags.writeable = False
     return table
