@@ -15,9 +15,9 @@ own functions and the rendered code values against the standards' formulas.
 
 The tables are kept in lipstim's disk cache (:mod:`visemes.cache`, ``colour/``), keyed by
 the transfer, the table size, how it is sampled (:data:`TABLE_SCHEME`) and colour-science's
-version: importing colour-science takes
-0.6-1 s (it imports matplotlib), a third of a short ``lipstim say``, so a process whose
-tables are cached never imports it.  A cached table is the same array, to the bit.
+version.  Importing colour-science takes 0.6-1 s (it imports matplotlib); a process whose
+tables are cached never imports it (a short ``lipstim say``: 3.7 s with it, 3.2 s
+without).  A cached table is the same array, to the bit.
 """
 
 from __future__ import annotations
@@ -68,9 +68,6 @@ def _cached_table(kind: str, transfer: str, size: int, compute) -> np.ndarray:
     """``compute()``, a ``(size,)`` float32 table non-decreasing in [0, 1], through the disk
     cache; read-only."""
     from importlib.metadata import version
-
-    if transfer not in TRANSFERS or transfer == "linear":
-        raise LipstimError(f"unknown transfer '{transfer}'; valid: srgb, bt709 (or linear for EXR)")
 
     def valid(t: np.ndarray) -> bool:
         return (t.shape == (size,) and t.dtype == np.float32 and bool(np.all(np.isfinite(t)))
