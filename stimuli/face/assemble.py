@@ -28,7 +28,12 @@ def assemble(name_or_path: str):
         else name_or_path
     )
     table = load_face_table(ref)
-    if table.data.get("meta", {}).get("kind") == RIG_KIND:
+    kind = table.data.get("meta", {}).get("kind")
+    if kind == "lipstim-makehuman":
+        from stimuli.face.human import build_human_face
+
+        return build_human_face(table)
+    if kind == RIG_KIND:
         from stimuli.face.usermesh import build_user_face
 
         return build_user_face(table)

@@ -320,13 +320,7 @@ class _EyePlan:
 
 def build_user_face(table: DataTable):
     """A Face from a rig table (``[meta] kind = "lipstim-rig"``)."""
-    from stimuli.face import eyes, lips, teeth, tongue
-    from stimuli.face.assemble import finish
-    from stimuli.face.builtin import _material
-    from stimuli.face.face import Face
-    from stimuli.face.mesh import Part
     from stimuli.face.params import Reader
-    from stimuli.face.rig import jaw_weights
 
     reader = Reader(table)
     reader.used.add("meta")
@@ -348,6 +342,25 @@ def build_user_face(table: DataTable):
     for k in REQUIRED + ("condyle_l", "condyle_r", "upper_incisor_edge", "lower_incisor_edge"):
         if k not in lm:
             raise table.error(f"landmarks.{k}", "missing (lipstim rig writes it; add it by hand)")
+    return rig_mesh(reader, skin, faces, lm, file_colours, path.stem)
+
+
+def rig_mesh(reader, skin, faces, lm, file_colours, name_default: str):
+    """A Face from a mesh in lipstim's face frame (mm) with its primary landmarks.
+
+    Shared by a researcher's rig and the MakeHuman talker: finds the mouth opening, adds the
+    lining, cavity, teeth, tongue, eyeballs and lids, paints the skin (``file_colours``,
+    ``(N, 3)`` linear RGB for the mesh's vertices, or None to paint skin and lips), and
+    finishes the rig from the table's recipe tables (``reader``).
+    """
+    from stimuli.face import eyes, lips, teeth, tongue
+    from stimuli.face.assemble import finish
+    from stimuli.face.builtin import _material
+    from stimuli.face.face import Face
+    from stimuli.face.mesh import Part
+    from stimuli.face.rig import jaw_weights
+
+    table = reader.table
     opening = find_opening(skin, faces, lm)
     e, c = reader["eyes"], reader["colours"]
     # (every colour is checked; those only the built-in painter uses are simply unused here)
@@ -487,4 +500,4 @@ def build_user_face(table: DataTable):
     }
     reader.used.add("rig_landmarks")
     table.data.setdefault("rig_landmarks", {})
-    return finish(Face, reader, parts, lm, info, name_default=path.stem)
+    return finish(Face, reader, parts, lm, info, name_default=name_default)
