@@ -20,6 +20,7 @@ KINDS = (
     "silence",
 )
 VOWEL_KINDS = ("vowel", "diphthong")
+CONSONANT_KINDS = ("stop", "affricate", "fricative", "nasal", "liquid", "glide")
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,11 @@ class Phoneme:
     @property
     def is_vowel(self) -> bool:
         return self.kind in VOWEL_KINDS
+
+    @property
+    def is_consonant(self) -> bool:
+        """Any kind in :data:`CONSONANT_KINDS` (not a vowel, diphthong or silence)."""
+        return self.kind in CONSONANT_KINDS
 
 
 @lru_cache(maxsize=8)

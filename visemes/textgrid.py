@@ -1,11 +1,13 @@
 """Praat TextGrids, the one module that uses praatio: writing the phones and events tiers of a
-stimulus, and reading forced-aligner output (long or short format, UTF-8 or UTF-16) into
-segments.  Reading checks the file first with :mod:`visemes.textgrid_scan`, which knows the
-lines, so every error names the file and the line."""
+stimulus (and any further interval tiers, such as its blinks), reading forced-aligner output
+(long or short format, UTF-8 or UTF-16) into segments, and reading one interval tier as it is.
+Reading checks the file first with :mod:`visemes.textgrid_scan`, which knows the lines, so
+every error names the file and the line."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,9 +20,15 @@ def write_textgrid(
     segments: list[Segment],
     events: list[tuple[float, str]] | None = None,
     end: float | None = None,
+    intervals: Mapping[str, Sequence[tuple[float, float, str]]] | None = None,
 ) -> Path:
     """Write a long-format TextGrid with a ``phones`` interval tier (ARPAbet with stress) and,
     if given, an ``events`` point tier; atomically (temporary name, then rename).
+
+    ``intervals`` adds one interval tier per name, after those two, in the mapping's order:
+    ``(start, end, label)`` in seconds (rounded to 1 µs as the phones are), in time order and
+    not overlapping; the time between them is written as empty intervals, and a tier with
+    no intervals is one empty interval.
 
     Without segments (tracks rendered without phonemes) the phones tier is one unlabelled
     interval from 0 to ``end``."""
@@ -37,6 +45,9 @@ def write_textgrid(
         tg.addTier(
             textgrid.PointTier("events", [(round(t, 6), lab) for t, lab in events], 0.0, xmax)
         )
+    for name, entries in (intervals or {}).items():
+        rows = [(round(a, 6), round(b, 6), label) for a, b, label in entries]
+        tg.addTier(textgrid.IntervalTier(name, rows, 0.0, xmax))
     tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
     try:
         tg.save(str(tmp), format="long_textgrid", includeBlankSpaces=True)
@@ -168,6 +179,37 @@ def read_textgrid(
     if not segments:
         raise LipstimError(f"{origin}: tier '{phones.name}' has no intervals")
     return segments
+
+
+def read_interval_tier(path: str | Path, name: str) -> list[tuple[float, float, str]]:
+    """The intervals of tier ``name`` as written, ``(start, end, label)`` in seconds, empty
+    intervals included (a stimulus's ``blinks`` tier, for instance).
+
+    Raises LipstimError naming the file (and line): no such tier, a point tier, a file that
+    praatio reads differently from its layout."""
+    from praatio.utilities import textgrid_io
+
+    from visemes.textgrid_scan import decode_textgrid, scan_textgrid
+
+    path = Path(path)
+    origin = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
+    text = decode_textgrid(raw, origin)
+    grid = scan_textgrid(text, origin)
+    tier = _choose_tier(grid, name, "phones", origin, required=True)
+    if tier.cls != "IntervalTier":
+        raise LipstimError(f"{origin}, line {tier.line}: tier '{name}' is not an interval tier")
+    try:
+        parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
+    except Exception as exc:  # praatio raises bare exceptions
+        raise LipstimError(
+            f"{origin}: praatio cannot read this file's layout ({type(exc).__name__}); "
+            "re-save it from Praat with 'Save as text file...'"
+        ) from None
+    return [(e.start, e.end, e.label) for e in _praatio_entries(parsed, tier, origin)]
 
 
 def _choose_tier(grid, name, default, origin, required, like=None):

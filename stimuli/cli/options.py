@@ -92,6 +92,43 @@ def render_options(p: argparse.ArgumentParser) -> None:
         metavar="MS",
         help="neutral frames after the utterance (ms)",
     )
+    blink_options(p)
+
+
+def blink_options(p: argparse.ArgumentParser) -> None:
+    """``--blinks``, ``--blink-guard-ms``, ``--blink-seed``, ``--blink-table``: natural eye
+    blinks (coarticulation/blinks.py); the values are checked by the library, so a bad one
+    is a one-line error."""
+    g = p.add_argument_group("eye blinks")
+    g.add_argument(
+        "--blinks",
+        default="natural",
+        metavar="natural|none",
+        help="natural: seeded spontaneous blinks (about 15 a minute, 150-250 ms, clear of "
+        "every consonant's closure and release; default); none: the eyes stay open",
+    )
+    g.add_argument(
+        "--blink-guard-ms",
+        type=float,
+        default=None,
+        metavar="MS",
+        help="no blink within MS of a consonant's start or end (default 150, the table's)",
+    )
+    g.add_argument(
+        "--blink-seed",
+        type=int,
+        default=0,
+        metavar="N",
+        help="seed of the blink schedule; each stimulus's own comes from it and what the "
+        "stimulus says (default 0)",
+    )
+    g.add_argument(
+        "--blink-table",
+        default="blinks",
+        metavar="NAME|FILE.toml",
+        help="blink parameters: rate, durations, profile, guard "
+        "(default: the shipped coarticulation/data/blinks.toml)",
+    )
 
 
 def audio_options(p: argparse.ArgumentParser) -> None:
@@ -185,6 +222,10 @@ def settings(args):
         webm=args.webm,
         lead_in_ms=args.lead_in_ms,
         lead_out_ms=args.lead_out_ms,
+        blinks=args.blinks,
+        blink_guard_ms=args.blink_guard_ms,
+        blink_seed=args.blink_seed,
+        blink_table=args.blink_table,
         **audio,
     )
 

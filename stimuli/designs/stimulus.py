@@ -6,12 +6,18 @@ For ``out/aba.mp4`` it writes, each atomically:
 * ``out/aba.webm`` (``webm``): VP9 + Opus;
 * ``out/aba_frames/aba_00000.png`` ... (``frames``: png8, png16, tiff16, exr-half, exr-float);
 * ``out/aba.tracks.csv``: the tracks, one row per video frame (``time`` = n / fps);
-* ``out/aba.TextGrid``: phones and events tiers;
+* ``out/aba.TextGrid``: phones and events tiers, and with natural blinks a ``blinks`` tier;
 * ``out/aba.json``: the sidecar (:mod:`stimuli.designs.sidecar`).
 
 Timeline: frame n is shown at n / fps.  ``lead_in_ms`` / ``lead_out_ms`` add neutral (rest
 pose) frames before and after the utterance, and the phoneme times move with them; audio is
 placed against the same frames (:func:`stimuli.encode.audio.place_audio`).
+
+Blinks (``Settings.blinks``, :mod:`coarticulation.blinks`): with ``"natural"`` (the default)
+:func:`plan_timeline` schedules blinks over the whole video, lead-in and lead-out included,
+and puts them into the padded tracks' eyelid channels; neutral lead frames are posed with
+their eyelids only.  The sidecar's ``blinks`` record and the TextGrid's ``blinks`` tier list
+them.  With ``"none"`` the tracks, and so the frames, are exactly those without the feature.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coarticulation import blinks as blink_model
 from coarticulation.blending import make_tracks
 from coarticulation.events import events_of
 from coarticulation.timebase import fps_string, parse_fps
@@ -60,7 +67,10 @@ class Settings:
     ``exr-float``) or None; ``audio`` a WAV path or :class:`~stimuli.encode.audio.Audio`;
     ``audio_offset_ms`` > 0 delays the audio, < 0 advances it.  ``luminance_target`` (0..1)
     replaces ``exposure`` by the exposure that gives that mean luminance
-    (:mod:`stimuli.designs.luminance`).
+    (:mod:`stimuli.designs.luminance`).  ``blinks`` is ``"natural"`` or ``"none"``;
+    ``blink_guard_ms`` (None: the table's, 150) is the protected half-window around each
+    consonant's start and end, ``blink_seed`` the schedule's seed and ``blink_table`` the
+    blink table by name or path (:mod:`coarticulation.blinks`).
     """
 
     fps: str = "30"
@@ -86,6 +96,10 @@ class Settings:
     lead_in_ms: float = 0.0
     lead_out_ms: float = 0.0
     luminance_target: float | None = None
+    blinks: str = "natural"
+    blink_guard_ms: float | None = None
+    blink_seed: int = 0
+    blink_table: str = "blinks"
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -104,6 +118,7 @@ class Timeline:
     lead_in_frames: int
     lead_out_frames: int
     events: list[tuple[float, str]]
+    blinks: blink_model.Schedule | None = None  # None: Settings.blinks is "none"
 
     @property
     def frame_count(self) -> int:
@@ -167,7 +182,31 @@ def plan_timeline(source: str | Tracks, s: Settings) -> Timeline:
         total = tracks.n_frames + n_in + n_out
         segments = _shift(tracks.segments, lead_in, float(Fraction(total) / fps))
         tracks = Tracks(fps, tracks.channels, values, segments, tracks.method, tracks.params)
-    return Timeline(fps, tracks, n_in, n_out, events)
+    schedule = None
+    params = blink_params(s)
+    if params is not None:
+        schedule = blink_model.schedule_blinks(
+            tracks.segments, tracks.n_frames, fps, params, s.blink_seed
+        )
+        tracks = blink_model.apply_blinks(tracks, schedule)
+    return Timeline(fps, tracks, n_in, n_out, events, schedule)
+
+
+def blink_params(s: Settings):
+    """The checked blink table of ``s`` (:class:`~coarticulation.blinks.BlinkParams`), or
+    None when ``s.blinks`` is ``"none"``; a bad mode, guard, seed or table is a one-line
+    LipstimError."""
+    blink_model.check_mode(s.blinks)
+    blink_model.check_seed(s.blink_seed)
+    params = blink_model.load_blink_params(s.blink_table, s.blink_guard_ms)
+    return None if s.blinks == "none" else params
+
+
+def blink_record(timeline: Timeline) -> dict:
+    """The sidecar's ``blinks`` record (:meth:`~coarticulation.blinks.Schedule.record`)."""
+    if timeline.blinks is None:
+        return {"mode": "none", "count": 0, "blinks": []}
+    return timeline.blinks.record()
 
 
 def check_settings(s: Settings) -> None:
@@ -181,6 +220,7 @@ def check_settings(s: Settings) -> None:
     load_detail(s.detail)
     load_lighting(s.lighting)
     load_background(s.background)
+    blink_params(s)
 
 
 def face_table(s: Settings) -> dict:
@@ -217,13 +257,20 @@ def render_frames(
     timeline: Timeline, face: Face, renderer: FaceRenderer, measure: list | None = None
 ) -> Iterator[RenderedFrame]:
     """Each frame of ``timeline`` rendered, in order (pipelined: frame n + 1 is posed while
-    frame n rasterises); lip apertures appended to ``measure``."""
+    frame n rasterises); lip apertures appended to ``measure``.  A neutral lead frame is the
+    rest pose, or, during a blink, the rest pose with its eyelid channels."""
     rest = face.pose({})
     n_in, n_body = timeline.lead_in_frames, timeline.frame_count - timeline.lead_out_frames
+    tracks = timeline.tracks
+    lids = [c for c in blink_model.CHANNELS if c in tracks.channels]
+
+    def lead(n):
+        values = {c: v for c in lids if (v := float(tracks.channel(c)[n])) != 0.0}
+        return face.pose(values) if values else rest
 
     def poses():
         for n in range(timeline.frame_count):
-            posed = face.pose(timeline.tracks.frame(n)) if n_in <= n < n_body else rest
+            posed = face.pose(tracks.frame(n)) if n_in <= n < n_body else lead(n)
             if measure is not None:
                 measure.append(round(face.lip_aperture(posed["skin"]), 4))
             yield posed
@@ -358,6 +405,9 @@ def render_stimulus(
         tracks.segments,
         timeline.events,
         end=float(timeline.duration),
+        intervals=None
+        if timeline.blinks is None
+        else {blink_model.TIER: timeline.blinks.intervals()},
     )
     outputs_written = [*video_paths, tracks_path, grid_path]
     digests = {p.name: sha256(p) for p in outputs_written}
@@ -389,6 +439,7 @@ def render_stimulus(
         "lead_out_frames": timeline.lead_out_frames,
         "phonemes": [seg.as_dict() for seg in tracks.segments],
         "events": [{"time": t, "label": lab} for t, lab in timeline.events],
+        "blinks": blink_record(timeline),
         "model": {
             "muscle_model": "waters1987",
             "blending": tracks.method,
