@@ -289,6 +289,46 @@ def _preset(value, ctx):
     return _choice(value, list(X264_PRESETS), "x264 preset")
 
 
+def _blinks(value, ctx):
+    from coarticulation.blinks import MODES
+
+    return _choice(value, list(MODES), "blinks mode")
+
+
+def _blink_guard(value, ctx):
+    from coarticulation.blinks import MAX_GUARD_MS
+
+    return float(_number(value, 0, MAX_GUARD_MS))
+
+
+def _blink_seed(value, ctx):
+    from coarticulation.blinks import MAX_SEED
+
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+        raise Bad(f"must be a whole number 0..2**63 - 1, got {value!r}")
+    return value
+
+
+def _blink_table(value, ctx):
+    from coarticulation.blinks import load_blink_params
+
+    text = _string(value)
+    if "/" in text or text.endswith(".toml"):
+        path = Path(text)
+        path = path if path.is_absolute() else ctx.base_dir / path
+        if not path.is_file():
+            raise Bad(
+                f"blink table {str(path)!r} does not exist (relative paths start at the "
+                "design file's folder; or name a shipped table: blinks)"
+            )
+        text = str(path.resolve())
+    try:
+        load_blink_params(text)
+    except LipstimError as exc:
+        raise Bad(str(exc)) from None
+    return text
+
+
 def _plain(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
@@ -319,6 +359,10 @@ PARAMS: tuple[Param, ...] = (
     Param("crf", "crf", _crf, str, "crf{crf}"),
     Param("preset", "preset", _preset, str, "{preset}"),
     Param("webm_crf", "webm_crf", _webm_crf, str, "vp9crf{webm_crf}"),
+    Param("blinks", "blinks", _blinks, str, "blinks-{blinks}"),
+    Param("blink_guard_ms", "blink_guard_ms", _blink_guard, _plain, "guard{blink_guard_ms}ms"),
+    Param("blink_seed", "blink_seed", _blink_seed, str, "bseed{blink_seed}"),
+    Param("blink_table", "blink_table", _blink_table, _face_token, "{blink_table}"),
     Param("step", None, _step_of("step"), str, "s{step}"),
     Param("sweep_step", None, _step_of("sweep_step"), str, "w{sweep_step}"),
     Param("sweep2_step", None, _step_of("sweep2_step"), str, "x{sweep2_step}"),

@@ -9,8 +9,9 @@ its files and the worker renders nothing.
 
 Each stimulus's **input hash** covers everything its files depend on: its stem, input text,
 every ``Settings`` field but the OpenGL platform, the face table's sha256, the audio file's
-sha256, the software versions and, for a degraded version, its chain (every spec as
-checked), its level name, the degradations table's sha256 and its source's stem.  A
+sha256, the sha256 of a blink table given by path (with natural blinks), the software
+versions and, for a degraded version, its chain (every spec as checked), its level name,
+the degradations table's sha256 and its source's stem.  A
 continuum step, spoken token or McGurk pair adds its recipe's record
 (:mod:`stimuli.batch.recipes`: the continuum's endpoints, spacing and every axis's alphas,
 the step; the speech source, voice, espeak-ng version and landmarks table's sha256; the
@@ -40,7 +41,9 @@ def input_hash(
     """sha256 of everything that determines a stimulus's files.
 
     ``digests`` holds the sha256 of the face table (``face``), of the audio WAV (``audio``,
-    None without audio) and of the recipe's input files (``files``, path -> sha256);
+    None without audio), of a blink table given by path (``blink_table``, None for the
+    shipped one or without blinks) and of the recipe's input files (``files``, path ->
+    sha256);
     ``source_stem`` is the stem of the undegraded stimulus a
     degraded one is derived from (None if the design does not keep it).  The OpenGL platform
     choice (``gl``) is left out: it changes how, not what, is drawn (the default
@@ -58,6 +61,8 @@ def input_hash(
     }
     if digests.get("audio") is not None:
         payload["audio_sha256"] = digests["audio"]
+    if digests.get("blink_table") is not None:
+        payload["blink_table_sha256"] = digests["blink_table"]
     if spec.recipe is not None:
         payload["recipe"] = spec.recipe.record()
         if digests.get("files"):
@@ -101,8 +106,8 @@ def groups(design: Design) -> list[Group]:
 
 
 def input_digests(design: Design) -> list[dict]:
-    """Per stimulus, the sha256 of its face table, audio file and recipe's input files (each
-    file read once)."""
+    """Per stimulus, the sha256 of its face table, audio file, blink table file and recipe's
+    input files (each file read once)."""
     cache: dict[tuple[str, str], str] = {}
 
     def digest(kind: str, path: str) -> str:
@@ -115,6 +120,8 @@ def input_digests(design: Design) -> list[dict]:
         s = spec.settings
         audio = str(s.audio) if s.audio is not None else None
         row = {"face": digest("face", s.face), "audio": digest("audio", audio) if audio else None}
+        if s.blinks != "none" and ("/" in s.blink_table or s.blink_table.endswith(".toml")):
+            row["blink_table"] = digest("file", s.blink_table)
         if spec.recipe is not None:
             row["files"] = {p: digest("file", p) for p in spec.recipe.input_files()}
         out.append(row)
