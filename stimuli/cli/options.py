@@ -196,7 +196,9 @@ def version() -> str:
 
 
 def settings(args):
-    from stimuli.designs.stimulus import Settings
+    """The :class:`~stimuli.designs.stimulus.Settings` of the rendering options; the blink
+    options are checked here, so a bad one fails before any work."""
+    from stimuli.designs.stimulus import Settings, blink_params
 
     audio = {}
     for key in ("audio_codec", "audio_offset_ms"):
@@ -205,7 +207,7 @@ def settings(args):
     if getattr(args, "audio", None) is not None:
         audio["audio"] = args.audio
 
-    return Settings(
+    s = Settings(
         fps=args.fps,
         size=args.size,
         view=args.view,
@@ -228,6 +230,8 @@ def settings(args):
         blink_table=args.blink_table,
         **audio,
     )
+    blink_params(s)
+    return s
 
 
 def progress(quiet: bool):
