@@ -23,6 +23,7 @@ import numpy as np
 
 from stimuli.face.makehuman import asset, head, obj
 from stimuli.face.params import Reader, _merge, load_face_table
+from stimuli.face.subdivide import catmull_clark
 from visemes.datafiles import DataTable
 
 KIND = "lipstim-makehuman"
@@ -132,17 +133,74 @@ def build_human_face(table: DataTable):
     scale = face_scale(lm, reader["rig"].f("reference_ipd", 40, 90))
     lm = derive_landmarks(lm, reader["rig_landmarks"], scale)
     q = cut_head.quads
+    masks = sample_masks(mesh, q, cut_head.quad_uvs, len(skin))
+    for _ in range(int(mh.f("subdivisions", 0, 2))):
+        op, q = catmull_clark(q, len(skin))
+        skin = op @ skin
+        masks = {k: op @ v for k, v in masks.items()}
     faces = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]).astype(np.int64)
-    colours = _paint(reader, mesh, cut_head, skin)
+    for k, v in idx.items():  # the coarse vertices keep their indices; their places moved
+        lm[k] = skin[cut_head.index(v)]
+        if k.endswith("_l") and k[:-2] + "_r" not in idx:
+            lm[k[:-2] + "_r"] = skin[cut_head.index(mirror[v])]
+    skin = close_lips(skin, faces, lm)
+    for k, v in idx.items():
+        lm[k] = skin[cut_head.index(v)]
+    colours = _paint(reader, masks, skin)
     face = rig_mesh(reader, skin, faces, lm, colours, "human")
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}
     return face
 
 
-def _paint(reader: Reader, mesh: obj.ObjMesh, cut_head: head.HeadMesh, skin: np.ndarray):
+def close_lips(
+    skin: np.ndarray, faces: np.ndarray, lm: dict, gap: float = 1e-3, bulge: float = 0.05
+) -> np.ndarray:
+    """hm08's lips stand 0.7 mm apart at rest: bring each pair of facing contour vertices to
+    their mean height, so the lips meet (as every lipstim face's do at rest)."""
+    from stimuli.face.usermesh import find_opening
+
+    opening = find_opening(skin, faces, lm)
+    loop, side = opening.loop, opening.side
+    upper, lower = loop[side > 0], loop[side < 0]
+    out = skin.copy()
+
+    def curve(ids, x):  # the contour's (y, z) as a function of x
+        order = np.argsort(skin[ids, 0])
+        xs = skin[ids[order], 0]
+        return [np.interp(x, xs, skin[ids[order], k]) for k in (1, 2)]
+
+    # The contours have different vertex counts (47 and 27 on hm08).  The seam is the mean
+    # of the two curves sampled at the sparser contour's vertices (and the corners); every
+    # vertex of the denser one is then laid on that polyline, so the two edges are one curve
+    # (``gap`` mm apart in height, so the halves are still told apart).
+    sparse, dense = (upper, lower) if upper.size < lower.size else (lower, upper)
+    corners = loop[side == 0]
+    x = skin[sparse, 0]
+    (yu, zu), (yl, zl) = curve(upper, x), curve(lower, x)
+    knots = np.concatenate([sparse, corners])
+    kx = np.concatenate([x, skin[corners, 0]])
+    ky = np.concatenate([0.5 * (yu + yl), skin[corners, 1]])
+    kz = np.concatenate([0.5 * (zu + zl), skin[corners, 2]])
+    order = np.argsort(kx)
+    kx, ky, kz = kx[order], ky[order], kz[order]
+    out[knots[order], 1], out[knots[order], 2] = ky, kz
+    xd = skin[dense, 0]
+    out[dense, 1], out[dense, 2] = np.interp(xd, kx, ky), np.interp(xd, kx, kz)
+    # Each knot's nearest dense vertex goes onto the knot (they are the contact's pairs);
+    # the dense vertices between bulge ``bulge`` mm across the seam, so the two edges
+    # overlap there instead of leaving the hairline cracks of a T-junction.
+    twins = dense[np.argmin(np.abs(xd[None, :] - x[:, None]), axis=1)]
+    between = np.setdiff1d(dense, twins)
+    out[twins] = out[sparse]
+    toward = -1.0 if dense is upper else 1.0
+    out[between, 1] += toward * bulge
+    out[upper, 1] += gap
+    return out
+
+
+def _paint(reader: Reader, masks: dict, skin: np.ndarray):
     c = reader["colours"]
     p = reader["makehuman"].sub("paint")
-    masks = sample_masks(mesh, cut_head.quads, cut_head.quad_uvs, len(skin))
     base = np.broadcast_to(c.vec("skin", 3, 0, 1), skin.shape).copy()
     vary = _variation(skin, p.f("variation_scale_mm", 1, 100), int(p.f("seed", 0, 2**31)))
     base *= 1.0 + p.f("variation", 0, 0.3) * vary[:, None]
