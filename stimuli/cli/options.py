@@ -119,8 +119,8 @@ def blink_options(p: argparse.ArgumentParser) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="seed of the blink schedule; each stimulus's own comes from it and what the "
-        "stimulus says (default 0)",
+        help="seed of the blink schedule; each stimulus's comes from it and the stimulus's "
+        "timed phonemes (default 0)",
     )
     g.add_argument(
         "--blink-table",
