@@ -9,7 +9,9 @@ face TOML by path) or a researcher's mesh from its rig file (:mod:`stimuli.face.
    the lower lip to the upper incisors with ``labiodental``, lips vs teeth;
 3. the jaw to the lower teeth, the oral cavity (whose front follows the lips' lining) and the
    tongue, which first takes its own channels (:mod:`stimuli.face.tongue`);
-4. the eyelids (``eyelid_close_l/_r``, ``levator_palpebrae_l/_r``; :mod:`stimuli.face.eyes`).
+4. the eyelids (``eyelid_close_l/_r``, ``levator_palpebrae_l/_r``): the ``eyelids`` part
+   (:mod:`stimuli.face.eyes`), or, on a mesh with lids of its own, the skin's upper lids and
+   the lashes on them (:mod:`stimuli.face.skinlids`).
 """
 
 from __future__ import annotations
@@ -59,6 +61,9 @@ class Face:
     contact : FaceContact or None
         The lip constraints applied after the muscles and the jaw; None poses without them.
     tongue, eyes, cavity : the tongue model, eyelid hinges, and the cavity's follow data.
+    lid_rig : :class:`stimuli.face.skinlids.LidRig` or None
+        Lids made of the skin itself (and the lashes on them), for a mesh that has its own
+        (the MakeHuman head); None where the lids are the ``eyelids`` part.
     """
 
     name: str
@@ -74,6 +79,7 @@ class Face:
     cavity: object = None
     lining_last: np.ndarray | None = None
     measures: dict = field(default_factory=dict)
+    lid_rig: object = None
 
     @property
     def muscle_names(self) -> tuple[str, ...]:
@@ -120,9 +126,18 @@ class Face:
         skin = self.skin_model.deform(acts, jaw_deg=jaw)
         if self.contact is not None:
             skin = self.contact.apply(skin, frac[CLOSURE_CHANNEL], jaw, frac[LABIODENTAL_CHANNEL])
+        close = {"l": frac["eyelid_close_l"], "r": frac["eyelid_close_r"]}
+        lift = {"l": frac["levator_palpebrae_l"], "r": frac["levator_palpebrae_r"]}
+        attached = {}
+        if self.lid_rig is not None:
+            skin = self.lid_rig.pose_skin(skin, close, lift)
+            attached = self.lid_rig.attached
         out = {"skin": skin}
         for name, part in self.parts.items():
             if name in ("skin", "mouth", "tongue", "eyelids"):
+                continue
+            if name in attached:
+                out[name] = self.lid_rig.pose_part(name, part.vertices, close, lift)
                 continue
             jaw_part = self.jaws.get(name)
             out[name] = part.vertices if jaw_part is None else jaw_part.rotate(part.vertices, jaw)
@@ -131,8 +146,6 @@ class Face:
         if "tongue" in self.parts:
             out["tongue"] = self.tongue.pose({**frac, JAW_CHANNEL: jaw}, self.jaws.get("tongue"))
         if "eyelids" in self.parts:
-            close = {"l": frac["eyelid_close_l"], "r": frac["eyelid_close_r"]}
-            lift = {"l": frac["levator_palpebrae_l"], "r": frac["levator_palpebrae_r"]}
             out["eyelids"] = self.eyes.lid_positions(close, lift)
         return out
 

@@ -147,9 +147,90 @@ def build_human_face(table: DataTable):
     for k, v in idx.items():
         lm[k] = skin[cut_head.index(v)]
     colours = _paint(reader, masks, skin)
+    # (read before rig_mesh, which checks that every key was read)
+    lid_params, lash_params = _lid_params(reader), _lash_params(reader)
     face = rig_mesh(reader, skin, faces, lm, colours, "human")
+    _skin_lids(face, reader, lid_params, lash_params)
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}
     return face
+
+
+def face_colour(reader: Reader, key: str) -> np.ndarray:
+    return reader["colours"].vec(key, 3, 0, 1)
+
+
+def _lash_params(reader: Reader) -> dict:
+    sec = reader["makehuman"].sub("lashes")
+    out = {}
+    for row in ("upper", "lower"):
+        r = sec.sub(row)
+        out[row] = {
+            "count": int(r.f("count", 0, 400)),
+            "length": r.f("length", 0.5, 20),
+            "curl": r.f("curl", -1, 1),
+            "root_width": r.f("root_width", 0.01, 1),
+            "lift": r.f("lift", -1, 3),
+        }
+    return out
+
+
+def _lid_params(reader: Reader) -> dict:
+    sec = reader["makehuman"].sub("lids")
+    kwargs = {
+        k: sec.f(k, lo, hi)
+        for k, lo, hi in (
+            ("reach_mm", 10, 40),
+            ("hold_deg", 0, 30),
+            ("fold_deg", 5, 60),
+            ("overlap_deg", 0, 10),
+        )
+    }
+    kwargs["raise_deg"] = reader["lids"].f("raise_deg", 0, 30)
+    kwargs["ball_radius"] = reader["eyes"].f("radius", 8, 16)
+    return kwargs
+
+
+def _skin_lids(face, reader: Reader, kwargs: dict, lash_params: dict) -> None:
+    """Replace the generic eyelid shells by hm08's own lid skin, with lashes on it."""
+    from stimuli.face.builtin import _material
+    from stimuli.face.mesh import Part
+    from stimuli.face.skinlids import LidRig, build_skin_lid
+
+    rest = face.parts["skin"].vertices
+    lids = tuple(
+        build_skin_lid(rest, side, face.landmarks[f"eye_centre_{side}"], **kwargs)
+        for side in ("l", "r")
+    )
+    from stimuli.face.lashes import lash_row
+
+    e = reader["eyes"]
+    span = (e.f("medial_canthus_u", -30, 0) + 1.5, e.f("lateral_canthus_u", 0, 30) - 0.5)
+    verts, tris, upper = [], [], []
+    for k, lid in enumerate(lids):
+        for is_upper in (True, False):
+            row = "upper" if is_upper else "lower"
+            v, t = lash_row(
+                lid, is_upper, seed=100 + 2 * k + is_upper, span=span, **lash_params[row]
+            )
+            tris.append(t + sum(len(x) for x in verts))
+            verts.append(v)
+            upper.append(np.full(len(v), is_upper))
+    v = np.vstack(verts)
+    col = np.broadcast_to(face_colour(reader, "lashes"), v.shape).copy()
+    face.parts.pop("eyelids", None)
+    face.parts["lashes"] = Part("lashes", v, np.vstack(tris), col, _material(reader, "skin"))
+    face.lid_rig = LidRig(lids, {"lashes": LidRig.attach(lids, v, np.concatenate(upper))})
+    face.rig["lids"] = {
+        lid.side: {
+            "type": "skin",
+            "pivot": np.round(lid.pivot, 4).tolist(),
+            "axis": [1.0, 0.0, 0.0],
+            "close_deg": round(float(lid.theta_u.max()), 3),
+            "raise_deg": kwargs["raise_deg"],
+            "vertices": int(lid.index.size),
+        }
+        for lid in lids
+    }
 
 
 def close_lips(
