@@ -64,6 +64,9 @@ class Face:
     lid_rig : :class:`stimuli.face.skinlids.LidRig` or None
         Lids made of the skin itself (and the lashes on them), for a mesh that has its own
         (the MakeHuman head); None where the lids are the ``eyelids`` part.
+    followers : dict part name -> (parents (N, k) int64, weights (N, k) float64)
+        Parts carried by the skin (brow hairs, a haircut): each vertex moves by the weighted
+        sum of its skin parents' displacements.
     """
 
     name: str
@@ -80,6 +83,7 @@ class Face:
     lining_last: np.ndarray | None = None
     measures: dict = field(default_factory=dict)
     lid_rig: object = None
+    followers: dict = field(default_factory=dict)
 
     @property
     def muscle_names(self) -> tuple[str, ...]:
@@ -138,6 +142,11 @@ class Face:
                 continue
             if name in attached:
                 out[name] = self.lid_rig.pose_part(name, part.vertices, close, lift)
+                continue
+            if name in self.followers:
+                idx, w = self.followers[name]
+                moved = skin[idx] - self.parts["skin"].vertices[idx]  # (N, k, 3)
+                out[name] = part.vertices + np.einsum("nk,nkd->nd", w, moved)
                 continue
             jaw_part = self.jaws.get(name)
             out[name] = part.vertices if jaw_part is None else jaw_part.rotate(part.vertices, jaw)

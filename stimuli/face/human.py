@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from stimuli.face.human_paint import hair_colours, paint_skin, sample_masks
 from stimuli.face.makehuman import asset, head, obj
 from stimuli.face.params import Reader, _merge, load_face_table
 from stimuli.face.subdivide import catmull_clark
 from visemes.datafiles import DataTable
 
 KIND = "lipstim-makehuman"
-MASKS = ("lips", "eyelids", "ears")
 
 
 def mirror_table() -> dict[int, int]:
@@ -50,47 +50,6 @@ def _recipe_table(table: DataTable) -> DataTable:
     base = load_face_table(recipe)
     data = {k: base.data[k] for k in (*RECIPE_TABLES, "rig_landmarks") if k in base.data}
     return DataTable(_merge(data, table.data), f"{table.origin} (recipe {base.origin})")
-
-
-def sample_masks(mesh: obj.ObjMesh, quads: np.ndarray, quad_uvs: np.ndarray, n: int) -> dict:
-    """Each MPFB mask averaged over the UV corners of each vertex: name -> (n,) in [0, 1]."""
-    from PIL import Image
-
-    out = {}
-    uv = mesh.uvs[quad_uvs.ravel()]
-    for name in MASKS:
-        path = asset.asset_path(f"anny/data/mpfb2/textures/mpfb_{name}.jpg")
-        with Image.open(path) as im:
-            img = np.asarray(im.convert("L"), dtype=np.float64) / 255.0
-        h, w = img.shape
-        x = np.clip(uv[:, 0] * (w - 1), 0, w - 1)
-        y = np.clip((1.0 - uv[:, 1]) * (h - 1), 0, h - 1)
-        x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
-        x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-        fx, fy = x - x0, y - y0
-        val = (
-            img[y0, x0] * (1 - fx) * (1 - fy)
-            + img[y0, x1] * fx * (1 - fy)
-            + img[y1, x0] * (1 - fx) * fy
-            + img[y1, x1] * fx * fy
-        )
-        acc, cnt = np.zeros(n), np.zeros(n)
-        np.add.at(acc, quads.ravel(), val)
-        np.add.at(cnt, quads.ravel(), 1.0)
-        out[name] = acc / np.maximum(cnt, 1.0)
-    return out
-
-
-def _variation(points: np.ndarray, scale_mm: float, seed: int) -> np.ndarray:
-    """A smooth, seeded field in [-1, 1] over 3-D points: a sum of random plane waves (no
-    tiling: incommensurate directions and wavelengths between 1 and 3 times ``scale_mm``)."""
-    rng = np.random.default_rng(seed)
-    k = rng.normal(size=(24, 3))
-    k /= np.linalg.norm(k, axis=1, keepdims=True)
-    k *= 2 * np.pi / (scale_mm * rng.uniform(1.0, 3.0, size=(24, 1)))
-    phase = rng.uniform(0, 2 * np.pi, size=24)
-    field = np.cos(points @ k.T + phase).sum(axis=1) / np.sqrt(12.0)
-    return np.tanh(field)
 
 
 def build_human_face(table: DataTable):
@@ -146,17 +105,84 @@ def build_human_face(table: DataTable):
     skin = close_lips(skin, faces, lm)
     for k, v in idx.items():
         lm[k] = skin[cut_head.index(v)]
-    colours = _paint(reader, masks, skin)
+    colours = paint_skin(reader, masks, skin)
     # (read before rig_mesh, which checks that every key was read)
     lid_params, lash_params = _lid_params(reader), _lash_params(reader)
+    hair_params = _hair_params(reader)
     face = rig_mesh(reader, skin, faces, lm, colours, "human")
     _skin_lids(face, reader, lid_params, lash_params)
+    _hair(face, reader, faces, hair_params)
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}
     return face
 
 
 def face_colour(reader: Reader, key: str) -> np.ndarray:
     return reader["colours"].vec(key, 3, 0, 1)
+
+
+def _hair_params(reader: Reader) -> dict:
+    mh = reader["makehuman"]
+    b, h = mh.sub("brows"), mh.sub("hair")
+    brows = {
+        k: b.f(k, lo, hi)
+        for k, lo, hi in (
+            ("count", 0, 5000),
+            ("medial_u", -40, 0),
+            ("lateral_u", 0, 40),
+            ("base", 0, 40),
+            ("arch", 0, 20),
+            ("tail_drop", 0, 20),
+            ("thickness", 0.5, 20),
+            ("length", 0.5, 20),
+            ("curl", -1, 1),
+            ("root_width", 0.01, 1),
+            ("lift_mm", 0, 3),
+        )
+    }
+    hair = {
+        k: h.f(k, lo, hi)
+        for k, lo, hi in (
+            ("thickness", 0, 40),
+            ("side_thickness", 0, 40),
+            ("taper_mm", 0.5, 40),
+            ("centre_behind_eyes", 0, 200),
+            ("streaks", 0, 1),
+        )
+    }
+    hair["hairline_azimuth"] = h.vec("hairline_azimuth", len(h.data.get("hairline_azimuth", [])))
+    hair["hairline_y"] = h.vec("hairline_y", len(hair["hairline_azimuth"]), -200, 200)
+    if np.any(np.diff(hair["hairline_azimuth"]) <= 0):
+        raise reader.table.error("makehuman.hair.hairline_azimuth", "must increase")
+    return {"brows": brows, "hair": hair}
+
+
+def _hair(face, reader: Reader, faces: np.ndarray, params: dict) -> None:
+    """Brow strands and the haircut, both carried by the skin (:mod:`stimuli.face.hair`)."""
+    from stimuli.face.builtin import _material
+    from stimuli.face.hair import brow_strands, hair_shell, skin_normals
+    from stimuli.face.mesh import Part
+
+    rest = face.parts["skin"].vertices
+    normals = skin_normals(rest, face.parts["skin"].faces)
+    verts, tris, roots = [], [], []
+    for k, side in enumerate(("l", "r")):
+        v, t, r = brow_strands(
+            rest, normals, face.landmarks[f"eye_centre_{side}"], side, params["brows"], 7 + k
+        )
+        tris.append(t + sum(len(x) for x in verts))
+        verts.append(v)
+        roots.append(r)
+    v = np.vstack(verts)
+    rng = np.random.default_rng(11)
+    brow_col = face_colour(reader, "brows") * rng.uniform(0.7, 1.3, (len(v) // 8, 1)).repeat(8, 0)
+    face.parts["brows"] = Part("brows", v, np.vstack(tris), brow_col, _material(reader, "skin"))
+    face.followers["brows"] = np.concatenate(roots)[:, None], np.ones((len(v), 1))
+    hp = params["hair"]
+    eye_mid = 0.5 * (face.landmarks["eye_centre_l"] + face.landmarks["eye_centre_r"])
+    hv, ht, parents, weights, _ = hair_shell(rest, faces, normals, eye_mid, hp)
+    col = hair_colours(hv, eye_mid, face_colour(reader, "hair"), hp["streaks"])
+    face.parts["hair"] = Part("hair", hv, ht, col, _material(reader, "skin"))
+    face.followers["hair"] = (parents, weights)
 
 
 def _lash_params(reader: Reader) -> dict:
@@ -277,16 +303,3 @@ def close_lips(
     out[between, 1] += toward * bulge
     out[upper, 1] += gap
     return out
-
-
-def _paint(reader: Reader, masks: dict, skin: np.ndarray):
-    c = reader["colours"]
-    p = reader["makehuman"].sub("paint")
-    base = np.broadcast_to(c.vec("skin", 3, 0, 1), skin.shape).copy()
-    vary = _variation(skin, p.f("variation_scale_mm", 1, 100), int(p.f("seed", 0, 2**31)))
-    base *= 1.0 + p.f("variation", 0, 0.3) * vary[:, None]
-    for name, key in (("eyelids", "eyelid"), ("ears", "ears")):
-        w = masks[name][:, None] * p.f(f"{name}_amount", 0, 1)
-        base += (c.vec(key, 3, 0, 1) - base) * w
-    lips = masks["lips"] ** p.f("lips_mask_gamma", 0.1, 5)
-    return base + (c.vec("lips", 3, 0, 1) - base) * lips[:, None]
