@@ -59,7 +59,9 @@ def brow_strands(skin, normals, centre, side: str, p: dict, seed: int):
     direction -= (direction * nrm).sum(1, keepdims=True) * nrm  # onto the skin's plane
     direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-9)
     lengths = p["length"] * rng.uniform(0.6, 1.1, n) * (1.0 - 0.35 * s)
-    verts, tris = strands(roots, direction, nrm, lengths, p["curl"], p["root_width"], 3)
+    verts, tris = strands(
+        roots, direction, nrm, lengths, p["curl"], p["root_width"], 2, two_sided=False
+    )
     per_strand = len(verts) // n
     return verts, tris, np.repeat(root_v, per_strand)
 
@@ -89,7 +91,7 @@ def split_triangles(tris: np.ndarray, weights: np.ndarray, parents: np.ndarray):
     return new, np.vstack([weights, w]), np.vstack([parents, par])
 
 
-def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 2):
+def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 1):
     """The haircut: (vertices (V, 3), triangles (T, 3), skin parents (V, 3) and barycentric
     weights (V, 3) of each vertex, thickness per vertex (V,) mm).
 

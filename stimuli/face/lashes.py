@@ -22,8 +22,10 @@ def strands(
     curl: float,
     root_width: float,
     segments: int = 4,
+    two_sided: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices ((S * (segments + 1) * 2, 3) mm) and two-sided triangles of S strands.
+    """Vertices ((S * (segments + 1) * 2, 3) mm) and triangles of S strands (both windings
+    where ``two_sided``; else facing ``up``).
 
     ``roots``, ``out``, ``up``: (S, 3); ``lengths``: (S,) mm; ``curl``: how far the tip bends
     toward ``up``, as a fraction of the length."""
@@ -45,6 +47,14 @@ def strands(
     base = (np.arange(s)[:, None] * n + k[None, :]) * 2
     a, b, c, d = base, base + 1, base + 3, base + 2
     tri = np.concatenate([np.stack([a, b, c], -1), np.stack([a, c, d], -1)], axis=1).reshape(-1, 3)
+    if not two_sided:
+        # Face ``up``: flip where the winding's normal points the other way.
+        v = verts
+        n = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])
+        s_up = np.repeat(up, 2 * segments, axis=0)
+        flip = (n * s_up).sum(axis=1) < 0
+        tri[flip] = tri[flip][:, ::-1]
+        return verts, tri.astype(np.int64)
     return verts, np.concatenate([tri, tri[:, ::-1]]).astype(np.int64)
 
 
