@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from stimuli.cli.options import size_arg, version
+from stimuli.face.face import DEFAULT_FACE
 from visemes.errors import LipstimError
 
 
@@ -25,7 +26,12 @@ def add_parsers(sub, common) -> dict:
         "  lipstim face child --export child.ply --landmarks child.landmarks.toml",
         formatter_class=raw,
     )
-    p.add_argument("name", nargs="?", default="default", help="a built-in face, or a face/rig TOML")
+    p.add_argument(
+        "name",
+        nargs="?",
+        default=DEFAULT_FACE,
+        help=f"a built-in face, or a face/rig TOML (default: {DEFAULT_FACE})",
+    )
     p.add_argument("--list", action="store_true", help="list the built-in faces")
     p.add_argument("--export", type=Path, help="write the skin mesh (.ply, .obj, .glb, .stl)")
     p.add_argument("--landmarks", type=Path, help="with --export: also write its landmarks file")
@@ -72,7 +78,9 @@ def add_parsers(sub, common) -> dict:
         formatter_class=raw,
     )
     p.add_argument(
-        "--face", default=None, help="built-in face name or a face/rig TOML (default: default)"
+        "--face",
+        default=None,
+        help=f"built-in face name or a face/rig TOML (default: {DEFAULT_FACE})",
     )
     p.add_argument("--rig", type=Path, default=None, help="a rig TOML (instead of --face)")
     p.add_argument("--view", default="front", help="front, three-quarter, profile or mouth")
@@ -175,7 +183,7 @@ def _still(args) -> int:
 
     if args.rig is not None and args.face is not None:
         raise LipstimError("give --face or --rig, not both")
-    face_ref = str(args.rig) if args.rig is not None else (args.face or "default")
+    face_ref = str(args.rig) if args.rig is not None else (args.face or DEFAULT_FACE)
     face = load_face(face_ref)
     values: dict = {}
     if args.phoneme:

@@ -44,7 +44,7 @@ from stimuli.encode.background import Background
 from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
-from stimuli.face.face import Face, load_face
+from stimuli.face.face import DEFAULT_FACE, Face, load_face
 from stimuli.render.detail import load_detail, reference_pose_values
 from stimuli.render.outputs import RenderedFrame
 from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
@@ -76,7 +76,7 @@ class Settings:
     fps: str = "30"
     size: tuple[int, int] = (640, 480)
     view: str = "front"
-    face: str = "default"
+    face: str = DEFAULT_FACE
     method: str = "waters-parke"
     rate: float = 1.0
     crf: int = 18
@@ -155,12 +155,14 @@ def _shift(segments: list[Segment], lead_in: float, end: float) -> list[Segment]
     return out
 
 
-def plan_timeline(source: str | Tracks, s: Settings) -> Timeline:
-    """Segments, tracks and lead frames for ``source`` (no rendering).
+def plan_timeline(source: str | Tracks, s: Settings, blink_set: str | None = None) -> Timeline:
+    """Segments, tracks, lead frames and blinks for ``source`` (no rendering).
 
     ``source`` is an input text (shorthand, ARPAbet) whose tracks are computed with
     ``s.method`` and ``s.rate``, or ready-made :class:`~coarticulation.tracks.Tracks` (a
     continuum step, a tracks file), used as they are; their frame rate must be ``s.fps``.
+    ``blink_set`` names a set whose stimuli share one blink schedule (a continuum's steps;
+    :func:`coarticulation.blinks.schedule_blinks`).
     """
     fps = parse_fps(s.fps)
     if isinstance(source, Tracks):
@@ -186,7 +188,7 @@ def plan_timeline(source: str | Tracks, s: Settings) -> Timeline:
     params = blink_params(s)
     if params is not None:
         schedule = blink_model.schedule_blinks(
-            tracks.segments, tracks.n_frames, fps, params, s.blink_seed
+            tracks.segments, tracks.n_frames, fps, params, s.blink_seed, shared=blink_set
         )
         tracks = blink_model.apply_blinks(tracks, schedule)
     return Timeline(fps, tracks, n_in, n_out, events, schedule)
@@ -324,6 +326,7 @@ def render_stimulus(
     face: Face | None = None,
     progress: Callable[[int, int], None] | None = None,
     input_label: str | None = None,
+    blink_set: str | None = None,
 ) -> dict:
     """Render one stimulus and write its files; returns the sidecar dict.
 
@@ -336,6 +339,8 @@ def render_stimulus(
     settings : rendering and encoding settings.
     face : an already loaded face (else ``settings.face`` is loaded).
     progress : called as ``progress(frames_done, frames_total)``.
+    blink_set : the name of a set whose stimuli share one blink schedule (see
+        :func:`plan_timeline`).
     """
     s = settings or Settings()
     out_path = Path(out_path)
@@ -347,7 +352,7 @@ def render_stimulus(
         raise LipstimError(
             f"luminance target {s.luminance_target} must be between 0 and 1 (e.g. 0.15)"
         )
-    timeline = plan_timeline(text, s)
+    timeline = plan_timeline(text, s, blink_set)
     fps = timeline.fps
     audio = _audio(s)
     face = face or load_face(s.face)

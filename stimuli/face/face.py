@@ -36,6 +36,10 @@ from stimuli.muscles import Jaw, MuscleModel
 from stimuli.muscles.hinge import rotate_about_axis
 from visemes.errors import LipstimError
 
+#: The face every command uses unless told otherwise: the MakeHuman talker
+#: (``stimuli/face/data/human.toml``).  The generated faces keep their names
+#: (``default``, ``adult_female``, ``adult_male``, ``child``).
+DEFAULT_FACE = "human"
 JAW_CHANNEL = "jaw_deg"
 LID_CLOSE = ("eyelid_close_l", "eyelid_close_r")
 LID_RAISE = ("levator_palpebrae_l", "levator_palpebrae_r")
@@ -189,8 +193,9 @@ class Face:
         return float(np.linalg.norm(left - right))
 
 
-def load_face(name_or_path: str | Path = "default") -> Face:
-    """Build a face: a built-in by name, a face TOML by path, or a rig TOML by path."""
+def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
+    """Build a face: a built-in by name (default :data:`DEFAULT_FACE`), a face TOML by path,
+    or a rig TOML by path."""
     return _load(str(name_or_path))
 
 
@@ -201,4 +206,4 @@ def _load(name_or_path: str) -> Face:
     return assemble(name_or_path)
 
 
-__all__ = ["Face", "PART_NAMES", "ContactParams", "ToothArch", "load_face"]
+__all__ = ["DEFAULT_FACE", "Face", "PART_NAMES", "ContactParams", "ToothArch", "load_face"]
