@@ -40,7 +40,9 @@ Random numbers: numpy's ``default_rng(SeedSequence([seed, *words]))``, ``words``
 start and end, the frame count and the frame rate).  The same seed and timeline give the same
 blinks; stimuli that say different things (or the same at another timing) get different
 ones from one seed; stimuli that differ only in how they are shown (face, view, lighting,
-degradation, a McGurk pair's audio offset) blink alike.  Draw order: the first interval
+degradation, a McGurk pair's audio offset) blink alike.  A continuum's steps share one key
+(:func:`shared_key`, the continuum's name), so their blinks do not change at the category
+boundary where the steps' phoneme labels do.  Draw order: the first interval
 (a uniform to pick the length-biased mixture's part, its gamma, the uniform phase), then per
 blink its duration, then the interval to the next.
 
@@ -148,8 +150,9 @@ class Schedule:
     blinks: tuple[Blink, ...]
     params: BlinkParams
     seed: int
-    key: str  # sha256 hex of timeline_key(...)
+    key: str  # sha256 hex of the key text (timeline_key or shared_key)
     windows: tuple[tuple[float, float], ...]  # protected (lo, hi), seconds, sorted
+    key_of: str = "the timed phonemes (label, start, end), the frame count and the frame rate"
 
     def intervals(self) -> list[tuple[float, float, str]]:
         """``(start, end, "blink")`` per blink: the TextGrid tier's labelled intervals."""
@@ -162,8 +165,7 @@ class Schedule:
             "mode": "natural",
             "seed": self.seed,
             "stimulus_key": self.key,
-            "stimulus_key_of": "sha256 of the timed phonemes (label, start, end), the frame "
-            "count and the frame rate",
+            "stimulus_key_of": f"sha256 of {self.key_of}",
             "generator": GENERATOR,
             "table": self.params.origin,
             "params": self.params.record(),
@@ -270,6 +272,14 @@ def timeline_key(segments: list[Segment], n_frames: int, fps: Fraction) -> str:
     )
 
 
+def shared_key(name: str, n_frames: int, fps: Fraction) -> str:
+    """The key text of a stimulus whose set shares one schedule (a continuum's steps): JSON
+    of the set's ``name``, the frame count and the frame rate."""
+    return json.dumps(
+        {"set": name, "frames": int(n_frames), "fps": fps_string(fps)}, separators=(",", ":")
+    )
+
+
 def _rng(seed: int, key: str) -> tuple[np.random.Generator, str]:
     digest = hashlib.sha256(key.encode("utf-8")).digest()
     words = [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 32, 4)]
@@ -304,6 +314,7 @@ def schedule_blinks(
     fps: str | Fraction,
     params: BlinkParams | None = None,
     seed: int = 0,
+    shared: str | None = None,
 ) -> Schedule:
     """The blinks of a timeline of ``n_frames`` frames at ``fps`` whose phonemes are
     ``segments`` (seconds on the same timeline; none: no window is protected).
@@ -315,6 +326,9 @@ def schedule_blinks(
     fps : the frame rate (exact).
     params : the blink table (default: the shipped one).
     seed : whole number 0..2**63 - 1.
+    shared : the name of a set whose stimuli share one schedule (a continuum's steps, whose
+        phoneme labels change at the category boundary): the key is :func:`shared_key`
+        instead of :func:`timeline_key`.
 
     Returns
     -------
@@ -324,7 +338,12 @@ def schedule_blinks(
     fps = parse_fps(fps)
     params = params or load_blink_params()
     seed = check_seed(seed)
-    rng, key = _rng(seed, timeline_key(segments, n_frames, fps))
+    if shared is None:
+        text, key_of = timeline_key(segments, n_frames, fps), Schedule.key_of
+    else:
+        text = shared_key(shared, n_frames, fps)
+        key_of = f"the set name {shared!r} (its stimuli blink alike), the frame count and rate"
+    rng, key = _rng(seed, text)
     windows = protected_windows(segments, params.guard_ms / 1000.0)
     last = _frame_time(max(int(n_frames) - 1, 0), fps)
     mean = 60.0 / params.rate_per_min
@@ -346,7 +365,7 @@ def schedule_blinks(
         k, p = found
         blinks.append(Blink(p - close, p, p + open_, k))
         nominal = p + shift + rng.gamma(shape, theta)
-    return Schedule(tuple(blinks), params, seed, key, tuple(windows))
+    return Schedule(tuple(blinks), params, seed, key, tuple(windows), key_of)
 
 
 # --- the eyelid channels ---------------------------------------------------------------------

@@ -252,3 +252,63 @@ def test_the_rendered_eyes_close_at_each_peak_and_nothing_else_changes(rendered)
         luma = np.abs(luma_n[k].astype(int) - luma_0[k].astype(int))
         assert luma[box].mean() > 8, luma[box].mean()
         assert luma[int(0.6 * h) :].mean() < 0.5
+
+
+def _aba_seed(shared=None):
+    """The first seed that blinks a plain a/b/a (35 frames at 30 fps)."""
+    from coarticulation.blending import make_tracks
+    from coarticulation.blinks import schedule_blinks
+    from visemes.parse import segments_from_input
+
+    tracks = make_tracks(segments_from_input("a/b/a"))
+    return next(
+        s
+        for s in range(200)
+        if schedule_blinks(tracks.segments, tracks.n_frames, 30, seed=s, shared=shared).blinks
+    )
+
+
+@pytest.mark.slow
+def test_a_continuums_steps_blink_alike(tmp_path):
+    seed = _aba_seed(shared="continuum aba-ada")
+    folder = tmp_path / "c"
+    proc = run_lipstim("continuum", "b", "d", "--steps", "3", "--size", "64x48",
+                       "--blink-seed", seed, "--lists", "0", "-o", folder, "-q")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    records = [json.loads((folder / f"aba-ada_s{k}.json").read_text()) for k in (1, 2, 3)]
+    assert [r["phonemes"][2]["symbol"] for r in records] == ["B", "D", "D"]  # labels change ...
+    blinks = [r["blinks"] for r in records]
+    assert blinks[0]["count"] >= 1 and blinks[0]["seed"] == seed
+    assert blinks[0] == blinks[1] == blinks[2]  # ... the blinks do not
+    assert "continuum aba-ada" in blinks[0]["stimulus_key_of"]
+    grids = [(folder / f"aba-ada_s{k}.TextGrid").read_text() for k in (1, 2, 3)]
+    tiers = [g[g.index('name = "blinks"') :] for g in grids]
+    assert tiers[0] == tiers[1] == tiers[2]
+
+
+@pytest.mark.slow
+def test_say_and_render_of_its_tracks_blink_alike(tmp_path):
+    seed = str(_aba_seed())
+    small = ("--size", "64x48", "--blink-seed", seed, "-q")
+    assert run_lipstim("tracks", "a/b/a", "-o", tmp_path / "x.json").returncode == 0
+    runs = {
+        "say": ("say", "a/b/a", "-o", tmp_path / "say.mp4"),
+        "json": ("render", tmp_path / "x.json", "-o", tmp_path / "json.mp4"),
+        "phon": ("render", tmp_path / "x.json", "--phonemes", "a/b/a", "-o", tmp_path / "phon.mp4"),
+    }
+    for args in runs.values():
+        proc = run_lipstim(*args, *small)
+        assert proc.returncode == 0, proc.stderr
+    # say's own tracks, blinks included, rendered again with its phonemes: the same blinks
+    # again, combined by max with themselves
+    proc = run_lipstim("render", tmp_path / "say.tracks.csv", "--phonemes", "a/b/a",
+                       "-o", tmp_path / "again.mp4", *small)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    say = json.loads((tmp_path / "say.json").read_text())["blinks"]
+    assert say["count"] >= 1
+    video = (tmp_path / "say.mp4").read_bytes()
+    tracks = (tmp_path / "say.tracks.csv").read_bytes()
+    for name in ("json", "phon", "again"):
+        assert json.loads((tmp_path / f"{name}.json").read_text())["blinks"] == say, name
+        assert (tmp_path / f"{name}.mp4").read_bytes() == video, name
+        assert (tmp_path / f"{name}.tracks.csv").read_bytes() == tracks, name

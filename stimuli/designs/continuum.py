@@ -31,6 +31,10 @@ for a metric spacing, ``metric`` and ``metric_value``; and the review pages and 
 report.  In validation, the articulatory rules are informational (warnings) for every step that
 is not a pure token.
 
+**Blinks** (natural unless ``settings.blinks`` is ``"none"``): every step of a continuum
+shares one schedule, keyed by the continuum's stem (:func:`coarticulation.blinks.shared_key`),
+so the blinks do not change where the steps' phoneme labels do (at alpha 0.5).
+
 **Rerunning resumes** (:mod:`stimuli.designs.resume`): each step's sidecar records a render
 key over its tracks, design record, settings, face and software; a rerun keeps every step
 whose key and file checksums match and renders the rest (``force`` renders all again).
@@ -442,7 +446,7 @@ def render_step(
     out = Path(out)
     sidecar = render_stimulus(
         step_tracks(plan, step), out, settings, face=face, progress=progress,
-        input_label=_input_label(plan, step),
+        input_label=_input_label(plan, step), blink_set=f"continuum {plan.stem}",
     )  # fmt: skip
     lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
     sidecar["continuum"] = step_record(plan, step, face, lead_in_s)

@@ -8,8 +8,9 @@ and segments).  :func:`read_tracks_file` checks, naming the file, line (CSV) or 
 column:
 
 * every cell is a finite number and the times are n / fps (:meth:`Tracks.from_csv`);
-* every column is a channel lipstim knows (the target table's and the rules table's, and the
-  face's muscles); an unknown one is an error listing the valid ones;
+* every column is a channel lipstim knows (the target table's and the rules table's, the
+  eyelid channels that blinks write, 0..1, and the face's muscles); an unknown one is an
+  error listing the valid ones;
 * every value of a channel with a declared range (``visemes/data/targets.toml``) lies in it.
 
 A CSV has no phonemes; :func:`with_phonemes` gives it some from a text (timed by the default
@@ -39,7 +40,9 @@ def read_tracks_file(path: str | Path, fps: str | Fraction | None = None, face=N
     file carries its own.  ``face`` (a :class:`~stimuli.face.face.Face`) adds its muscles to
     the known channels.
     """
+    from coarticulation.blinks import CHANNELS as LID_CHANNELS
     from stimuli.designs.continuum_tracks import track_channels
+    from visemes.targets import Channel
 
     path = Path(path)
     suffix = path.suffix.lower()
@@ -49,6 +52,8 @@ def read_tracks_file(path: str | Path, fps: str | Fraction | None = None, face=N
         raise LipstimError(f"no tracks file {path}")
     tracks = Tracks.from_csv(path, fps=fps) if suffix == ".csv" else Tracks.from_json(path)
     known = {c.name: c for c in track_channels()}
+    for name in LID_CHANNELS:  # a stimulus's own tracks carry its blinks
+        known.setdefault(name, Channel(name, 0.0, 0.0, 1.0, "fraction"))
     valid = list(known) + [m for m in (face.muscle_names if face else ()) if m not in known]
     seen = set()
     for j, name in enumerate(tracks.channels):
