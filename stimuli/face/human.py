@@ -260,7 +260,12 @@ def _skin_lids(face, reader: Reader, kwargs: dict, lash_params: dict) -> None:
 
 
 def close_lips(
-    skin: np.ndarray, faces: np.ndarray, lm: dict, gap: float = 1e-3, bulge: float = 0.05
+    skin: np.ndarray,
+    faces: np.ndarray,
+    lm: dict,
+    gap: float = 1e-3,
+    bulge: float = 0.0,
+    corner_mm: float = 0.5,
 ) -> np.ndarray:
     """hm08's lips stand 0.7 mm apart at rest: bring each pair of facing contour vertices to
     their mean height, so the lips meet (as every lipstim face's do at rest)."""
@@ -302,4 +307,8 @@ def close_lips(
     toward = -1.0 if dense is upper else 1.0
     out[between, 1] += toward * bulge
     out[upper, 1] += gap
-    return out
+    # At the commissures the slit is already closed and the contours fold tightly: the move
+    # fades out over the last ``corner_mm`` before each corner, so nothing folds there.
+    half = float(np.abs(skin[corners, 0]).max())
+    w = np.clip((half - np.abs(skin[:, 0])) / corner_mm, 0.0, 1.0)[:, None]
+    return skin + w * (out - skin)
