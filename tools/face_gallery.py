@@ -1,10 +1,10 @@
 """Contact sheets of the built-in faces for docs/faces.md (docs/figures/faces/).
 
 One sheet per preset: the four views at rest; the neutral face and the six basic emotions
-(FACS prototypes, like Figs 16-22 of Waters 1987); and the visemes /AA/ /IY/ /UW/ /M/ /F/ /TH/
-in the mouth view.  Run from the repository root:
+(FACS prototypes, like Figs 16-22 of Waters 1987); the visemes /AA/ /IY/ /UW/ /M/ /F/ /TH/
+in the mouth view, and a blink (both lids shut) in the front view.  Run from the repository root:
 
-    python tools/face_gallery.py [--out docs/figures/faces] [--tile 224x168]
+    python tools/face_gallery.py [--out docs/figures/faces] [--tile 224x168] [--faces human,...]
 
 The visemes are the shipped targets (visemes/data/targets.toml), held; rendered through
 lipstim's own renderer (sRGB, studio lighting, ssaa2), as stimuli are.
@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-PRESETS = ("default", "adult_female", "adult_male", "child")
+PRESETS = ("human", "default", "adult_female", "adult_male", "child")
 VIEWS = ("front", "three-quarter", "profile", "mouth")
 VISEMES = ("AA", "IY", "UW", "M", "F", "TH")
 
@@ -36,13 +36,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/figures/faces"))
     ap.add_argument("--tile", default="224x168")
+    ap.add_argument("--faces", default=",".join(PRESETS), help="comma-separated faces")
     args = ap.parse_args()
     tw, th = (int(v) for v in args.tile.split("x"))
     srgb = [output("srgb", "srgb", "uint8")]
     targets = load_targets()
     args.out.mkdir(parents=True, exist_ok=True)
     cols = 1 + len(EMOTIONS)
-    for name in PRESETS:
+    for name in args.faces.split(","):
         face = load_face(name)
         wanted = {
             (0, i): ("three-quarter" if v == "three-quarter" else v, {}, v)
@@ -53,6 +54,8 @@ def main() -> None:
             wanted[(1, i + 1)] = ("front", expression_values(e, face.channels), e)
         for i, s in enumerate(VISEMES):
             wanted[(2, i)] = ("mouth", dict(targets[s].values), f"/{s}/")
+        shut = {"eyelid_close_l": 1.0, "eyelid_close_r": 1.0}
+        wanted[(2, len(VISEMES))] = ("front", shut, "blink")
         tiles = {}
         for view in VIEWS:  # one renderer at a time (EGL contexts share one display)
             with FaceRenderer(
