@@ -53,7 +53,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--sizes", default="640x480,1280x720")
     ap.add_argument("--gl", default=None)
-    ap.add_argument("--face", default="default", help="a built-in face or a face TOML")
+    ap.add_argument("--face", default="human", help="a built-in face or a face TOML")
     ap.add_argument(
         "--rows",
         default="lipstim-msaa4,lipstim-msaa4-full,lipstim-ssaa2,floor-msaa4,floor-msaa4-reduced,"

@@ -19,9 +19,11 @@ tables are merged over it, key by key.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from stimuli.face.human_paint import hair_colours, paint_skin, sample_masks
+from stimuli.face.human_paint import hair_colours, lip_weights, paint_skin, sample_masks
 from stimuli.face.makehuman import asset, head, obj
 from stimuli.face.params import Reader, _merge, load_face_table
 from stimuli.face.subdivide import catmull_clark
@@ -110,6 +112,11 @@ def build_human_face(table: DataTable):
     lid_params, lash_params = _lid_params(reader), _lash_params(reader)
     hair_params = _hair_params(reader)
     face = rig_mesh(reader, skin, faces, lm, colours, "human")
+    # The lips material (wet, shinier): the red lip by its mask, the lining wholly.
+    skin_part = face.parts["skin"]
+    lips = np.ones(len(skin_part.vertices))
+    lips[: len(skin)] = lip_weights(reader, masks)
+    face.parts["skin"] = replace(skin_part, lips=lips)
     _skin_lids(face, reader, lid_params, lash_params)
     _hair(face, reader, faces, hair_params)
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}

@@ -68,8 +68,14 @@ def paint_skin(reader: Reader, masks: dict, skin: np.ndarray):
     for name, key in (("eyelids", "eyelid"), ("ears", "ears")):
         w = masks[name][:, None] * p.f(f"{name}_amount", 0, 1)
         base += (c.vec(key, 3, 0, 1) - base) * w
-    lips = masks["lips"] ** p.f("lips_mask_gamma", 0.1, 5)
+    lips = lip_weights(reader, masks)
     return base + (c.vec("lips", 3, 0, 1) - base) * lips[:, None]
+
+
+def lip_weights(reader: Reader, masks: dict) -> np.ndarray:
+    """(N,) in [0, 1]: how much each vertex is red lip (MPFB's lips mask ^ gamma)."""
+    p = reader["makehuman"].sub("paint")
+    return np.clip(masks["lips"], 0.0, 1.0) ** p.f("lips_mask_gamma", 0.1, 5)
 
 
 def hair_colours(points: np.ndarray, eye_mid: np.ndarray, colour: np.ndarray, streaks: float):
