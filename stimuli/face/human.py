@@ -19,11 +19,13 @@ tables are merged over it, key by key.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import replace
 
 import numpy as np
 
-from stimuli.face.human_paint import hair_colours, lip_weights, paint_skin, sample_masks
+from stimuli.face.human_paint import MASKS, hair_colours, lip_weights, paint_skin, sample_masks
 from stimuli.face.makehuman import asset, head, obj
 from stimuli.face.params import Reader, _merge, load_face_table
 from stimuli.face.subdivide import catmull_clark
@@ -54,6 +56,76 @@ def _recipe_table(table: DataTable) -> DataTable:
     return DataTable(_merge(data, table.data), f"{table.origin} (recipe {base.origin})")
 
 
+#: hm08's body group: vertices 0..13379 (the rig's indices).
+BODY_VERTICES = 13380
+#: Bump when head_geometry's result changes for the same inputs (its disk cache key).
+GEOMETRY_SCHEME = "hm08-head/1"
+
+
+def head_geometry(idx: dict, bag: int, below_mm: float, subdivisions: int) -> dict:
+    """The cut, subdivided head in hm08's frame (mm) and what the rig needs of the asset,
+    through lipstim's disk cache (the same inputs give the same arrays, bit for bit).
+
+    Returns ``skin`` (N, 3) mm, ``quads`` (M, 4), ``masks`` (N, 3) (lips, eyelids, ears),
+    ``eyes`` (2, 3) mm (the l and r eye joints), ``where`` (L, 2) hm08 index -> head index
+    of the landmark vertices, and ``mirrored`` (R, 2): ``NAME_r`` -> the mirror vertex of
+    ``NAME_l``, for each ``_l`` landmark without its ``_r``.
+    """
+    from visemes.cache import cached_array
+
+    mirrored = sorted(k[:-2] + "_r" for k in idx if k.endswith("_l") and k[:-2] + "_r" not in idx)
+    key_src = json.dumps(
+        [GEOMETRY_SCHEME, asset.record_hashes(), sorted(idx.items()), bag, below_mm, subdivisions],
+        sort_keys=True,
+    )
+    key = hashlib.sha256(key_src.encode()).hexdigest()[:32]
+    memo: dict = {}
+
+    def compute() -> dict:
+        if not memo:
+            memo.update(_compute_head(idx, bag, below_mm, subdivisions, mirrored))
+        return memo
+
+    out = {}
+    for name in ("skin", "quads", "masks", "eyes", "where"):
+        out[name] = cached_array(
+            "makehuman", f"{key}-{name}", lambda n=name: compute()[n], lambda a: a.size > 0
+        )
+    mirror = mirror_table() if mirrored else {}
+    out["mirrored"] = [(k, mirror[idx[k[:-2] + "_l"]]) for k in mirrored]
+    return out
+
+
+def _compute_head(idx: dict, bag: int, below_mm: float, subdivisions: int, mirrored) -> dict:
+    mesh = obj.read_obj(asset.asset_path(asset.BASE_MESH))
+    mirror = mirror_table()
+    cut_head = head.cut_head(
+        mesh,
+        idx["upper_lip_inner"],
+        idx["lower_lip_inner"],
+        bag,
+        idx["gnathion"],
+        below_mm,
+        obj.MM_PER_UNIT,
+    )
+    skin, q = cut_head.vertices, cut_head.quads
+    masks = sample_masks(mesh, q, cut_head.quad_uvs, len(skin))
+    for _ in range(subdivisions):
+        op, q = catmull_clark(q, len(skin))
+        skin = op @ skin
+        masks = {k: op @ v for k, v in masks.items()}
+    wanted = set(idx.values()) | {mirror[idx[k[:-2] + "_l"]] for k in mirrored}
+    where = np.array([[b, cut_head.index(b)] for b in sorted(wanted)], dtype=np.int64)
+    eyes = np.stack([mesh.joint("l-eye"), mesh.joint("r-eye")]) * obj.MM_PER_UNIT
+    return {
+        "skin": skin,
+        "quads": q.astype(np.int64),
+        "masks": np.stack([masks[k] for k in MASKS], axis=1),
+        "eyes": eyes,
+        "where": where,
+    }
+
+
 def build_human_face(table: DataTable):
     """A :class:`~stimuli.face.face.Face` from a ``lipstim-makehuman`` face TOML."""
     from stimuli.face.rig import derive_landmarks, face_scale
@@ -63,50 +135,36 @@ def build_human_face(table: DataTable):
     reader = Reader(table)
     reader.used.add("meta")
     mh = reader["makehuman"]
-    mesh = obj.read_obj(asset.asset_path(asset.BASE_MESH))
-    mirror = mirror_table()
     lm_sec = mh.sub("landmarks")
-    n_body = len(mesh.group_vertices("body"))
-    idx = {k: int(lm_sec.f(k, 0, n_body - 1)) for k in lm_sec.data}
+    idx = {k: int(lm_sec.f(k, 0, BODY_VERTICES - 1)) for k in lm_sec.data}
     cut = mh.sub("cut")
-    cut_head = head.cut_head(
-        mesh,
-        idx["upper_lip_inner"],
-        idx["lower_lip_inner"],
-        int(cut.f("mouth_bag_vertex", 0, n_body - 1)),
-        idx["gnathion"],
+    g = head_geometry(
+        idx,
+        int(cut.f("mouth_bag_vertex", 0, BODY_VERTICES - 1)),
         cut.f("below_chin_mm", 60, 400),
-        obj.MM_PER_UNIT,
+        int(mh.f("subdivisions", 0, 2)),
     )
-    eye_l = mesh.joint("l-eye") * obj.MM_PER_UNIT
-    eye_r = mesh.joint("r-eye") * obj.MM_PER_UNIT
     eye_depth = reader["rig"].f("eye_depth", -200, 200)
-    shift = np.array([0.0, 0.0, eye_depth]) - 0.5 * (eye_l + eye_r)
-    skin = cut_head.vertices + shift
-    lm = {k: skin[cut_head.index(v)] for k, v in idx.items()}
-    lm["eye_centre_l"], lm["eye_centre_r"] = eye_l + shift, eye_r + shift
-    for k, v in idx.items():
-        if k.endswith("_l") and k[:-2] + "_r" not in idx:
-            lm[k[:-2] + "_r"] = skin[cut_head.index(mirror[v])]
+    shift = np.array([0.0, 0.0, eye_depth]) - g["eyes"].mean(axis=0)
+    skin = g["skin"] + shift
+    quads, masks = g["quads"], dict(zip(MASKS, g["masks"].T, strict=True))
+    where = {int(b): int(h) for b, h in g["where"]}  # hm08 index -> head index
+
+    def primary(points):
+        out = {k: points[where[v]] for k, v in idx.items()}
+        for k, v in g["mirrored"]:
+            out[str(k)] = points[where[int(v)]]
+        out["eye_centre_l"], out["eye_centre_r"] = g["eyes"][0] + shift, g["eyes"][1] + shift
+        return out
+
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int64)
+    skin = close_lips(skin, faces, primary(skin))
+    lm = primary(skin)
     pts = mh.sub("points")
     for k in pts.data:
         lm[k] = pts.vec(k, 3, -500, 500)
     scale = face_scale(lm, reader["rig"].f("reference_ipd", 40, 90))
     lm = derive_landmarks(lm, reader["rig_landmarks"], scale)
-    q = cut_head.quads
-    masks = sample_masks(mesh, q, cut_head.quad_uvs, len(skin))
-    for _ in range(int(mh.f("subdivisions", 0, 2))):
-        op, q = catmull_clark(q, len(skin))
-        skin = op @ skin
-        masks = {k: op @ v for k, v in masks.items()}
-    faces = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]).astype(np.int64)
-    for k, v in idx.items():  # the coarse vertices keep their indices; their places moved
-        lm[k] = skin[cut_head.index(v)]
-        if k.endswith("_l") and k[:-2] + "_r" not in idx:
-            lm[k[:-2] + "_r"] = skin[cut_head.index(mirror[v])]
-    skin = close_lips(skin, faces, lm)
-    for k, v in idx.items():
-        lm[k] = skin[cut_head.index(v)]
     colours = paint_skin(reader, masks, skin)
     # (read before rig_mesh, which checks that every key was read)
     lid_params, lash_params = _lid_params(reader), _lash_params(reader)

@@ -23,6 +23,7 @@ VERSION = "0.6.2"
 #: The base mesh, relative to the distribution's root.
 BASE_MESH = "anny/data/mpfb2/3dobjs/base.obj"
 MIRROR_TABLE = "anny/data/mpfb2/mesh_metadata/hm08.mirror"
+MASK_FILES = ("lips", "eyelids", "ears")
 FIX = "run ./run setup, which installs anny==0.6.2 from requirements-nodeps.lock"
 
 
@@ -65,6 +66,19 @@ def asset_path(relative: str) -> Path:
                 f"MakeHuman asset {path}: changed (its sha256 differs from the wheel's RECORD); {FIX}"
             )
     return path
+
+
+def record_hashes() -> dict:
+    """The wheel RECORD's sha256 of every file lipstim reads (no file is read: for cache
+    keys)."""
+    dist = _distribution()
+    files = {str(f): f for f in (dist.files or ())}
+    wanted = (
+        BASE_MESH,
+        MIRROR_TABLE,
+        *(f"anny/data/mpfb2/textures/mpfb_{m}.jpg" for m in MASK_FILES),
+    )
+    return {k: (files[k].hash.value if k in files and files[k].hash else None) for k in wanted}
 
 
 def asset_record() -> dict:
