@@ -316,3 +316,24 @@ def test_opencv_detector_finds_the_talker(face, view, cascade):
     neighbours = 1 if view == "profile" else 3
     for image, label in zip(images, ("rest", "open"), strict=True):
         assert len(detect(cascade, image, neighbours=neighbours)) >= 1, (view, label)
+
+
+# --- speech on it, under both coarticulation methods ----------------------------------------
+
+
+@pytest.mark.render
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["waters-parke", "cohen-massaro-1993"])
+def test_vcv_tokens_pass_every_validation_rule_under_both_methods(face, method, tmp_path):
+    """Rendered tokens (160x120, no blinks) checked by lipstim's validation: closure on /b m/,
+    labiodental contact on /f/, rounding on /w/, open vowels, the jaw following its track."""
+    from stimuli.designs.stimulus import Settings, render_stimulus
+    from stimuli.designs.validate import validate_stimulus
+
+    settings = Settings(size=(160, 120), method=method, blinks="none")
+    for text in ("a/b/a", "u/f/u", "i/w/i", "u/m/u"):
+        out = tmp_path / f"{text.replace('/', '')}.mp4"
+        render_stimulus(text, out, settings, face=face)
+        report = validate_stimulus(out.with_suffix(".json"), face=face)
+        failed = [c for c in report["checks"] if c.get("status") not in ("ok", "pass", None)]
+        assert report["status"] == "pass", (text, method, failed)
