@@ -372,6 +372,12 @@ def close_lips(
     toward = -1.0 if dense is upper else 1.0
     out[between, 1] += toward * bulge
     out[upper, 1] += gap
+    # ... except at the midline, where the lip aperture is measured: there they touch.
+    mid_up, mid_lo = (
+        upper[np.argmin(np.abs(out[upper, 0]))],
+        lower[np.argmin(np.abs(out[lower, 0]))],
+    )
+    out[mid_up, 1] = out[mid_lo, 1]
     # At the commissures the slit is already closed and the contours fold tightly: the move
     # fades out over the last ``corner_mm`` before each corner, so nothing folds there.
     half = float(np.abs(skin[corners, 0]).max())

@@ -193,16 +193,29 @@ def find_opening(vertices: np.ndarray, faces: np.ndarray, landmarks: dict) -> Op
     i_l = (i_l - i_r) % len(best)
     first, second = loop[1:i_l], loop[i_l + 1 :]
 
-    # Which half is the upper lip: the one nearer upper_lip_inner (ties: the higher).
-    def score(half):
+    # Which half is the upper lip: the one nearer upper_lip_inner.  Where both are as near
+    # (lips that meet on one seam curve), the one whose neighbouring vertices off the loop lie
+    # higher: the upper lip's own faces are above its contour.
+    on_loop = np.zeros(len(vertices), dtype=bool)
+    on_loop[best] = True
+
+    def near(half):
         if half.size == 0:
             return np.inf
-        return (
-            np.linalg.norm(vertices[half] - landmarks["upper_lip_inner"], axis=1).min()
-            - 1e-3 * vertices[half, 1].mean()
-        )
+        return float(np.linalg.norm(vertices[half] - landmarks["upper_lip_inner"], axis=1).min())
 
-    if score(second) < score(first):
+    def lip_height(half):
+        touching = np.isin(faces, half).any(axis=1)
+        ring = np.unique(faces[touching])
+        ring = ring[~on_loop[ring]]
+        return float(vertices[ring, 1].mean()) if ring.size else -np.inf
+
+    d_first, d_second = near(first), near(second)
+    if abs(d_first - d_second) < 1e-6:
+        swap = lip_height(second) > lip_height(first)
+    else:
+        swap = d_second < d_first
+    if swap:
         loop = np.concatenate([[loop[0]], loop[1:][::-1]])
         i_l = len(best) - i_l
         first, second = loop[1:i_l], loop[i_l + 1 :]
