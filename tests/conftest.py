@@ -101,9 +101,18 @@ def decode_luma(path) -> list:
 
 @pytest.fixture(scope="session")
 def face():
+    """The default face (the MakeHuman talker)."""
     from stimuli.face.face import load_face
 
     return load_face()
+
+
+@pytest.fixture(scope="session")
+def generated_face():
+    """The generated face ``default`` (for tests of the parametric generator itself)."""
+    from stimuli.face.face import load_face
+
+    return load_face("default")
 
 
 def decode_audio(path, stream=0):

@@ -73,7 +73,7 @@ def test_the_same_arguments_give_the_same_bytes(one_d, tmp_path):
     folder, _ = one_d
     again = tmp_path / "again"
     proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
-                       "--lists", "3", "-q", "-o", again)  # fmt: skip
+                       "--lists", "3", "--blinks", "none", "-q", "-o", again)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
@@ -93,7 +93,7 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
     folder = tmp_path / "set"
     shutil.copytree(one_d[0], folder)  # keeps mtimes
     args = ("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL, "--lists", "3",
-            "-o", folder)  # fmt: skip
+            "--blinks", "none", "-o", folder)  # fmt: skip
     before = _stamp(folder, NAMES)
     proc = run_lipstim(*args)
     assert proc.returncode == 0, proc.stderr

@@ -179,7 +179,7 @@ from stimuli.encode.colour import output
 from stimuli.face.face import load_face
 from stimuli.render.renderer import FaceRenderer
 from stimuli.render.scene import frame_camera, load_view
-face = load_face()
+face = load_face("default")  # the generated face: its dense mesh and framing
 refs = reference_poses(face)
 poses = [face.pose(v) for v in ({}, {"jaw_deg": 15.0}, {"orbicularis_oris": 0.8},
                                 {"jaw_deg": 8.0, "risorius_l": 0.7, "risorius_r": 0.7})]

@@ -62,7 +62,8 @@ def _edges(faces):
     return np.unique(np.sort(e, axis=1), axis=0)
 
 
-def test_mesh_is_denser_around_the_lips(face):
+def test_mesh_is_denser_around_the_lips(generated_face):
+    face = generated_face
     v = face.parts["skin"].vertices
     e = _edges(face.parts["skin"].faces)
     mid = 0.5 * (v[e[:, 0]] + v[e[:, 1]])
@@ -175,7 +176,8 @@ def test_unknown_muscle_is_an_error(face):
         face.pose({"tongue_tip_raise": 1.5})
 
 
-def test_landmarks_are_where_the_plan_puts_them(face):
+def test_landmarks_are_where_the_plan_puts_them(generated_face):
+    face = generated_face
     lm = face.landmarks
     for key in (
         "mouth_corner_l", "mouth_corner_r", "upper_lip_inner", "lower_lip_inner",

@@ -199,7 +199,11 @@ def test_closure_zero_changes_nothing_when_lips_are_apart(face):
             np.testing.assert_array_equal(without, raw)
 
 
-def test_closure_correction_is_smooth(face):
+def test_closure_correction_is_smooth(generated_face):
+    # On the generated face's wide slit, at 0.6-0.9 mm contour spacing.  (On the MakeHuman
+    # talker a strong /u/ leaves a round opening 15 mm wide, whose closure falls from 8 mm at
+    # its middle to 0 at its sides over 4 mm: the opening's own shape, not a kink.)
+    face = generated_face
     # Closing from jaw 6 with rounding moves the lower inner midline by several mm (up and
     # forward) and the upper by a few.  A kink would put most of that on one mesh edge;
     # spread over the lip, no contour edge carries more than 2 mm and no edge 40 % of the
@@ -335,7 +339,8 @@ def test_tooth_arch_foot_is_the_closest_point():
         assert (df > 0) == (p[2] > arch.front_z(p[0]))
 
 
-def test_tooth_arch_matches_the_built_teeth(face):
+def test_tooth_arch_matches_the_built_teeth(generated_face):
+    face = generated_face
     # The analytic box the constraint uses holds the crowns the face is built with: no crown
     # vertex lies in front of the arch's front parabola (by more than a rounding error), and
     # the central incisors' labial faces lie on it.

@@ -62,7 +62,7 @@ from stimuli.encode.colour import output
 from stimuli.face.face import load_face
 from stimuli.render.outputs import LINEAR_FLOAT
 from visemes.datafiles import load_table
-face = load_face()
+face = load_face("default")  # the generated face: its dense mesh and framing
 table = dict(load_table("stimuli.face", "default").data)
 if FULL:
     R.pixel_rect = lambda bounds, size: (0, 0, size[0], size[1])
@@ -106,7 +106,7 @@ from stimuli.encode.colour import output
 from stimuli.face.face import load_face
 from stimuli.render.renderer import FaceRenderer
 from visemes.datafiles import load_table
-face = load_face()
+face = load_face("default")  # the generated face: its dense mesh and framing
 table = dict(load_table("stimuli.face", "default").data)
 kw = dict(size=(160, 120), antialias="msaa4", outputs=[output("v", "bt709", "uint8")],
           landmarks=face.landmarks, face_table=table)

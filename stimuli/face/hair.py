@@ -60,7 +60,7 @@ def brow_strands(skin, normals, centre, side: str, p: dict, seed: int):
     direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-9)
     lengths = p["length"] * rng.uniform(0.6, 1.1, n) * (1.0 - 0.35 * s)
     verts, tris = strands(
-        roots, direction, nrm, lengths, p["curl"], p["root_width"], 2, two_sided=False
+        roots, direction, nrm, lengths, p["curl"], p["root_width"], 1, two_sided=False
     )
     per_strand = len(verts) // n
     return verts, tris, np.repeat(root_v, per_strand)

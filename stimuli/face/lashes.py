@@ -89,4 +89,4 @@ def lash_row(
     up = np.broadcast_to([0.0, sign, 0.0], out.shape).copy()
     lengths = length * np.sin(np.pi * np.clip(s, 0.02, 0.98)) ** 0.5
     lengths *= rng.uniform(0.8, 1.1, count)
-    return strands(roots, out, up, lengths, curl, root_width)
+    return strands(roots, out, up, lengths, curl, root_width, segments=2)
