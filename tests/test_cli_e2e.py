@@ -20,13 +20,15 @@ RATE = 48000
 
 
 def mouth_gap(luma) -> list[int]:
-    """Per frame, pixels of the mouth area that are inner mouth (dark) or teeth (bright): a
-    shut mouth shows only lips and skin, so 0."""
+    """Per frame, pixels of the mouth area that are inner mouth (dark) or teeth (bright) with
+    such pixels above and below them too: a shut mouth shows only lips and skin, and at most
+    the closed lips' seam, a dark line one or two pixels high, so 0."""
     out = []
     for y in luma:
         h, w = y.shape
         area = y[int(0.42 * h) : int(0.83 * h), int(0.19 * w) : int(0.81 * w)]
-        out.append(int(((area < 40) | (area > 170)).sum()))
+        g = (area < 40) | (area > 170)
+        out.append(int((g[1:-1] & g[:-2] & g[2:]).sum()))
     return out
 
 

@@ -192,6 +192,8 @@ def test_framing_matches_the_rendered_face(vcv):
         "fg = np.abs(bare[row] - bare[2, 2]).max(axis=1) > 12\n"
         "xs = np.flatnonzero(fg)\n"
         "d = (wide.sum(axis=2) < 150) & (rest.sum(axis=2) >= 150)\n"
+        # below the nose: the strands of brows and hairline flicker in the coded video
+        "d[: int(project(lm['nose_tip'], view, (160, 120))[0, 1])] = False\n"
         "yy, xx = np.nonzero(d)\n"
         "print(json.dumps({'face_px': fr.face_px, 'width': int(xs.max() - xs.min() + 1),"
         " 'cx': fr.mouth_cx, 'cy': fr.mouth_cy, 'mw': fr.mouth_width_px,"

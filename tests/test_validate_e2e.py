@@ -100,7 +100,9 @@ def test_the_set_passes_the_articulatory_rules(vcv):
     assert width["reference"]["what"] == f"AA1 at frame {ref} (its midpoint)"
     assert width["threshold"] == pytest.approx(float(rows[ref]["lip_width_mm"]) - 2.0, abs=1e-4)
     w_frames = range(width["frames"][0], width["frames"][1] + 1)
-    assert width["value"] == pytest.approx(min(float(rows[n]["lip_width_mm"]) for n in w_frames))
+    # (the report gives values to 4 decimals)
+    narrowest = min(float(rows[n]["lip_width_mm"]) for n in w_frames)
+    assert width["value"] == pytest.approx(narrowest, abs=5e-5)
     for record in by.values():
         jaw = check(record, "jaw_follows_tracks")
         assert jaw["passed"] and jaw["value"] <= 1e-6
@@ -117,7 +119,7 @@ def test_measures_equal_the_face_measured_independently(vcv):
     from stimuli.face import measures as m
     from stimuli.face.face import load_face
 
-    face = load_face("default")
+    face = load_face()
     sidecar = json.loads((vcv / "afa.json").read_text())
     tracks = Tracks.from_csv(vcv / "afa.tracks.csv")
     rows = read_measures(vcv / "review/afa.measures.csv")
@@ -208,7 +210,7 @@ def test_a_rig_that_cannot_follow_the_jaw_fails_jaw_follows_tracks(vcv):
     from stimuli.designs.validate import validate_stimulus
     from stimuli.face.face import load_face
 
-    record = validate_stimulus(vcv / "afa.json", face=_half_jaw(load_face("default")))
+    record = validate_stimulus(vcv / "afa.json", face=_half_jaw(load_face()))
     jaw = check(record, "jaw_follows_tracks")
     track = Tracks.from_csv(vcv / "afa.tracks.csv").channel("jaw_deg")
     # the teeth turn by half: the error is half the track's largest opening, at that frame
@@ -228,7 +230,7 @@ def test_continuum_steps_downgrade_segment_rules_but_not_the_rig_check(broken, t
     sidecar = json.loads((tmp_path / "afa.json").read_text())
     sidecar["continuum"] = {"pure_token": False}
     (tmp_path / "afa.json").write_text(json.dumps(sidecar))
-    record = validate_stimulus(tmp_path / "afa.json", face=_half_jaw(load_face("default")))
+    record = validate_stimulus(tmp_path / "afa.json", face=_half_jaw(load_face()))
     assert record["articulatory_rules"] == "informational"
     lab = check(record, "labiodental_contact")
     assert lab["passed"] is False and lab["severity"] == "warning"
