@@ -298,24 +298,29 @@ def test_upper_lashes_turn_with_the_lid(face):
 # --- a face detector finds it -------------------------------------------------------------
 
 
+PROFILE_MISSED = pytest.mark.xfail(
+    strict=True,
+    reason="OpenCV's profile cascade does not find this head's profile (hm08's eye is nearly "
+    "hidden there); the generated faces get 5-12 detections. Known gap of the human talker.",
+)
+
+
 @pytest.mark.render
 @pytest.mark.parametrize(
     "view, cascade",
     [
         ("front", "haarcascade_frontalface_default.xml"),
         ("three-quarter", "haarcascade_frontalface_default.xml"),
-        ("profile", "haarcascade_profileface.xml"),
+        pytest.param("profile", "haarcascade_profileface.xml", marks=PROFILE_MISSED),
     ],
 )
 def test_opencv_detector_finds_the_talker(face, view, cascade):
-    """OpenCV's stock Haar cascades.  The profile cascade is weak on this head (one raw
-    detection at scale steps of 1.05, where the generated faces get 5-12), so it is asked for
-    one; the frontal cascade for three neighbouring detections, as on the generated faces."""
+    """OpenCV's stock Haar cascades, asked for three neighbouring detections as on the
+    generated faces, at rest and with the mouth open."""
     t = load_targets()
     images, _ = renders(face, view, [{}, dict(t["AA"].values)])
-    neighbours = 1 if view == "profile" else 3
     for image, label in zip(images, ("rest", "open"), strict=True):
-        assert len(detect(cascade, image, neighbours=neighbours)) >= 1, (view, label)
+        assert len(detect(cascade, image, neighbours=3)) >= 1, (view, label)
 
 
 # --- speech on it, under both coarticulation methods ----------------------------------------
