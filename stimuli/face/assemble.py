@@ -1,7 +1,8 @@
 """Putting a face together: geometry, landmarks, rig, contact, lids -> :class:`Face`.
 
 A built-in face TOML goes through the generator (:func:`stimuli.face.builtin.build_head`);
-a rig TOML (``[meta] kind = "lipstim-rig"``) through :mod:`stimuli.face.usermesh`.  Both then
+a rig TOML (``[meta] kind = "lipstim-rig"``) through :mod:`stimuli.face.usermesh`; the
+MakeHuman talker (``kind = "lipstim-makehuman"``) through :mod:`stimuli.face.human`.  All
 share the rig (:mod:`stimuli.face.rig`) and the contact constraints.
 """
 
@@ -16,6 +17,7 @@ from stimuli.face.params import Reader, check_unused, load_face_table
 from stimuli.face.rig import build_rig, derive_landmarks, face_scale
 
 RIG_KIND = "lipstim-rig"
+MAKEHUMAN_KIND = "lipstim-makehuman"  # stimuli/face/human.py
 
 
 def assemble(name_or_path: str):
@@ -29,7 +31,7 @@ def assemble(name_or_path: str):
     )
     table = load_face_table(ref)
     kind = table.data.get("meta", {}).get("kind")
-    if kind == "lipstim-makehuman":
+    if kind == MAKEHUMAN_KIND:
         from stimuli.face.human import build_human_face
 
         return build_human_face(table)

@@ -31,8 +31,6 @@ from stimuli.face.params import Reader, _merge, load_face_table
 from stimuli.face.subdivide import catmull_clark
 from visemes.datafiles import DataTable
 
-KIND = "lipstim-makehuman"
-
 
 def mirror_table() -> dict[int, int]:
     """hm08 vertex -> its mirror vertex (from MPFB's ``hm08.mirror``)."""
