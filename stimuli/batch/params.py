@@ -255,16 +255,26 @@ def _degradation(value, ctx):
     return parse_degradation(_string(value), ctx.degradations)
 
 
+def _design_path(text: str, ctx, what: str, hint: str = "") -> str | None:
+    """A table named by path in a design (``/`` in it, or ending in ``.toml``): resolved from
+    the design file's folder and required to exist; None for a name."""
+    if "/" not in text and not text.endswith(".toml"):
+        return None
+    path = Path(text)
+    path = path if path.is_absolute() else ctx.base_dir / path
+    if not path.is_file():
+        raise Bad(
+            f"{what} {str(path)!r} does not exist (relative paths start at the "
+            f"design file's folder{hint})"
+        )
+    return str(path.resolve())
+
+
 def _face(value, ctx):
     text = _string(value)
-    if "/" in text or text.endswith(".toml"):
-        path = Path(text)
-        path = path if path.is_absolute() else ctx.base_dir / path
-        if not path.is_file():
-            raise Bad(
-                f"face file {str(path)!r} does not exist (relative paths start at the design file's folder)"
-            )
-        return str(path.resolve())
+    path = _design_path(text, ctx, "face file")
+    if path is not None:
+        return path
     shipped = sorted(
         p.name.removesuffix(".toml")
         for p in resources.files("stimuli.face").joinpath("data").iterdir()
@@ -313,15 +323,7 @@ def _blink_table(value, ctx):
     from coarticulation.blinks import load_blink_params
 
     text = _string(value)
-    if "/" in text or text.endswith(".toml"):
-        path = Path(text)
-        path = path if path.is_absolute() else ctx.base_dir / path
-        if not path.is_file():
-            raise Bad(
-                f"blink table {str(path)!r} does not exist (relative paths start at the "
-                "design file's folder; or name a shipped table: blinks)"
-            )
-        text = str(path.resolve())
+    text = _design_path(text, ctx, "blink table", "; or name a shipped table: blinks") or text
     try:
         load_blink_params(text)
     except LipstimError as exc:

@@ -179,6 +179,11 @@ def build_human_face(table: DataTable):
     return face
 
 
+def _numbers(section, spec) -> dict:
+    """``{key: section.f(key, lo, hi)}`` for each ``(key, lo, hi)`` of ``spec``."""
+    return {k: section.f(k, lo, hi) for k, lo, hi in spec}
+
+
 def face_colour(reader: Reader, key: str) -> np.ndarray:
     return reader["colours"].vec(key, 3, 0, 1)
 
@@ -186,9 +191,9 @@ def face_colour(reader: Reader, key: str) -> np.ndarray:
 def _hair_params(reader: Reader) -> dict:
     mh = reader["makehuman"]
     b, h = mh.sub("brows"), mh.sub("hair")
-    brows = {
-        k: b.f(k, lo, hi)
-        for k, lo, hi in (
+    brows = _numbers(
+        b,
+        (
             ("count", 0, 5000),
             ("medial_u", -40, 0),
             ("lateral_u", 0, 40),
@@ -200,18 +205,18 @@ def _hair_params(reader: Reader) -> dict:
             ("curl", -1, 1),
             ("root_width", 0.01, 1),
             ("lift_mm", 0, 3),
-        )
-    }
-    hair = {
-        k: h.f(k, lo, hi)
-        for k, lo, hi in (
+        ),
+    )
+    hair = _numbers(
+        h,
+        (
             ("thickness", 0, 40),
             ("side_thickness", 0, 40),
             ("taper_mm", 0.5, 40),
             ("centre_behind_eyes", 0, 200),
             ("streaks", 0, 1),
-        )
-    }
+        ),
+    )
     hair["hairline_azimuth"] = h.vec("hairline_azimuth", len(h.data.get("hairline_azimuth", [])))
     hair["hairline_y"] = h.vec("hairline_y", len(hair["hairline_azimuth"]), -200, 200)
     if np.any(np.diff(hair["hairline_azimuth"]) <= 0):
@@ -270,15 +275,15 @@ def _lash_params(reader: Reader) -> dict:
 
 def _lid_params(reader: Reader) -> dict:
     sec = reader["makehuman"].sub("lids")
-    kwargs = {
-        k: sec.f(k, lo, hi)
-        for k, lo, hi in (
+    kwargs = _numbers(
+        sec,
+        (
             ("reach_mm", 10, 40),
             ("hold_deg", 0, 30),
             ("fold_deg", 5, 60),
             ("overlap_deg", 0, 10),
-        )
-    }
+        ),
+    )
     kwargs["raise_deg"] = reader["lids"].f("raise_deg", 0, 30)
     kwargs["ball_radius"] = reader["eyes"].f("radius", 8, 16)
     return kwargs
