@@ -93,29 +93,13 @@ def read_textgrid(
         One line naming the file and line: malformed file, unknown tier, overlapping or
         reversed intervals, unknown phone label, ``spn`` under ``spn="error"``.
     """
-    from praatio.utilities import textgrid_io
 
     from visemes.labels import SPN_POLICIES, LabelReader, is_noise_label, is_silence_label
-    from visemes.textgrid_scan import decode_textgrid, scan_textgrid
 
     if spn not in SPN_POLICIES:
         raise LipstimError(f"unknown --spn '{spn}'; valid: {', '.join(SPN_POLICIES)}")
-    path = Path(path)
-    origin = str(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
-    text = decode_textgrid(raw, origin)
-    grid = scan_textgrid(text, origin)
-    try:
-        parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
-    except Exception as exc:  # praatio raises bare exceptions (AttributeError, ValueError ...)
-        raise LipstimError(
-            f"{origin}: the file follows Praat's format but praatio cannot read its layout "
-            f"({type(exc).__name__}; e.g. a short-format file needs Praat's blank third line); "
-            "re-save it from Praat with 'Save as text file...'"
-        ) from None
+    origin, text, grid = _scan(path)
+    parsed = _parse(text, origin)
     phones = _choose_tier(grid, tier, "phones", origin, required=True)
     words = _choose_tier(
         grid, word_tier, "words", origin, required=word_tier is not None, like=phones
@@ -187,8 +171,18 @@ def read_interval_tier(path: str | Path, name: str) -> list[tuple[float, float, 
 
     Raises LipstimError naming the file (and line): no such tier, a point tier, a file that
     praatio reads differently from its layout."""
-    from praatio.utilities import textgrid_io
 
+    origin, text, grid = _scan(path)
+    tier = _choose_tier(grid, name, "phones", origin, required=True)
+    if tier.cls != "IntervalTier":
+        raise LipstimError(f"{origin}, line {tier.line}: tier '{name}' is not an interval tier")
+    parsed = _parse(text, origin)
+    return [(e.start, e.end, e.label) for e in _praatio_entries(parsed, tier, origin)]
+
+
+def _scan(path):
+    """``(origin, text, grid)`` of a TextGrid file: read, decoded and its layout scanned
+    (errors name the file and line)."""
     from visemes.textgrid_scan import decode_textgrid, scan_textgrid
 
     path = Path(path)
@@ -198,18 +192,21 @@ def read_interval_tier(path: str | Path, name: str) -> list[tuple[float, float, 
     except OSError as exc:
         raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
     text = decode_textgrid(raw, origin)
-    grid = scan_textgrid(text, origin)
-    tier = _choose_tier(grid, name, "phones", origin, required=True)
-    if tier.cls != "IntervalTier":
-        raise LipstimError(f"{origin}, line {tier.line}: tier '{name}' is not an interval tier")
+    return origin, text, scan_textgrid(text, origin)
+
+
+def _parse(text: str, origin: str):
+    """praatio's reading of a scanned TextGrid's text (empty intervals included)."""
+    from praatio.utilities import textgrid_io
+
     try:
-        parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
-    except Exception as exc:  # praatio raises bare exceptions
+        return textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
+    except Exception as exc:  # praatio raises bare exceptions (AttributeError, ValueError ...)
         raise LipstimError(
-            f"{origin}: praatio cannot read this file's layout ({type(exc).__name__}); "
+            f"{origin}: the file follows Praat's format but praatio cannot read its layout "
+            f"({type(exc).__name__}; e.g. a short-format file needs Praat's blank third line); "
             "re-save it from Praat with 'Save as text file...'"
         ) from None
-    return [(e.start, e.end, e.label) for e in _praatio_entries(parsed, tier, origin)]
 
 
 def _choose_tier(grid, name, default, origin, required, like=None):
