@@ -221,6 +221,37 @@ def test_no_cut_edge_in_any_view(face, view):
         assert not inside.any(), (view, size)
 
 
+@pytest.mark.render
+def test_scalp_under_the_haircut_is_hidden_in_every_view(face):
+    """The skin faces marked ``covered`` (the scalp under the haircut) are never drawn by the
+    reduced level of detail; drawing them or not gives the same bytes in every view, at rest
+    and with the brows raised (the forehead and the hair on it move)."""
+    from stimuli.encode.colour import output
+    from stimuli.face.params import load_face_table
+    from stimuli.render.detail import Detail
+    from stimuli.render.renderer import FaceRenderer
+
+    skin = face.parts["skin"]
+    covered = skin.covered
+    assert covered is not None and 1000 < covered.sum() < 0.2 * len(covered)
+    # No collapse is allowed at zero limits: the only faces left out are the covered ones.
+    only = Detail("covered only", True, ("skin",), 0.0, 0.0, 0.0, 0.0, 0.0)
+    table = dict(load_face_table(face.name).data)
+    raised = {f"frontalis_{m}_{s}": 1.0 for m in ("inner", "major", "outer") for s in "lr"}
+    poses = [{}, {**raised, "jaw_deg": 12.0}]
+    for view in ("front", "three-quarter", "profile", "mouth"):
+        got = []
+        for detail in ("full", only):
+            with FaceRenderer(face.parts, view=view, size=(640, 480), detail=detail,
+                              outputs=[output("v", "bt709", "uint8")], landmarks=face.landmarks,
+                              face_table=table) as r:  # fmt: skip
+                if detail is only:
+                    assert len(r._drawn["skin"]) == len(skin.faces) - covered.sum()
+                got.append([r.render(face.pose(p)).copy() for p in poses])
+        for a, b in zip(*got, strict=True):
+            assert np.array_equal(a, b), view
+
+
 # --- articulation (held targets, measured on the posed mesh) --------------------------------
 
 

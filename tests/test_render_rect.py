@@ -1,5 +1,5 @@
-"""The resolve pass runs only over the rectangle the parts can reach; outside it the outputs
-are cleared to what resolving the background gives.  The result must be the same, byte for
+"""The resolve pass runs only over the tiles the drawn triangles can reach; elsewhere the
+outputs are cleared to what resolving the background gives.  The result must be the same, byte for
 byte (and the mean luminance to the last bit), as resolving every pixel."""
 
 from __future__ import annotations
@@ -11,25 +11,53 @@ import pytest
 
 from conftest import run_python
 from stimuli.render.scene import Camera
-from stimuli.render.vertices import ndc_bounds, pixel_rect
+from stimuli.render.vertices import cover_quads, tile_clusters, tile_cover
 
 
-def test_rectangle_by_hand():
+def test_tile_cover_by_hand():
     # A camera 100 mm in front of the origin looking down -z, 90 degree field of view: a
-    # point at depth 100 and height y lands at ndc y / 100.
+    # point at depth 100 and height y lands at ndc y / 100, pixel (y / 100 + 1) * 50 of 100.
     cam = Camera((0.0, 0.0, 100.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 90.0, 1.0, 1000.0)
     vp = cam.projection(1.0) @ cam.view_matrix()
-    square = [[-12.5, -12.5, 0.0], [12.5, 12.5, 0.0], [12.5, -12.5, 0.0]]
-    assert ndc_bounds(vp, square) == pytest.approx((-0.125, 0.125, -0.125, 0.125))
-    # ndc -0.125..0.125 -> pixels 43.75..56.25 of 100, so pixels 43..56, and one of margin
-    # each side: 42..57.
-    assert pixel_rect((-0.125, 0.125, -0.125, 0.125), (100, 100)) == (42, 42, 16, 16)
-    # A point behind the camera: no bound, the whole image.
-    assert ndc_bounds(vp, [*square, [0.0, 0.0, 150.0]]) is None
-    assert pixel_rect(None, (100, 80)) == (0, 0, 100, 80)
-    # Clipped to the image; nothing in view: an empty rectangle.
-    assert pixel_rect((0.0, 9.0, 0.0, 9.0), (100, 100)) == (49, 49, 51, 51)
-    assert pixel_rect((2.0, 3.0, 0.0, 0.5), (100, 100)) == (0, 0, 0, 0)
+    v = np.array([[-12.5, -12.5, 0], [12.5, 12.5, 0], [12.5, -12.5, 0],  # ndc +-0.125
+                  [70, 70, 0], [80, 70, 0], [80, 80, 0]], np.float64)  # fmt: skip
+    faces = np.array([[0, 2, 1], [3, 4, 5]])
+    clusters = tile_clusters(vp, v, faces, (100, 100), 10)
+    # The first triangle spans pixels 43.75..56.25: with a pixel of margin, pixels 42..57,
+    # tiles 4 and 5 on both axes; the second 85..90 -> 84..90, tiles 8 and 9.
+    cover = tile_cover(vp, v, clusters, (100, 100), 10)
+    expected = np.zeros((10, 10), bool)
+    expected[4:6, 4:6] = True
+    expected[8:10, 8:10] = True
+    assert np.array_equal(cover, expected)
+    # Moved by 30 mm in x (pixels 58.75..71.25 -> 57..72): tiles 5 to 7.
+    moved = v + [30.0, 0.0, 0.0]
+    expected = np.zeros((10, 10), bool)
+    expected[4:6, 5:8] = True
+    assert np.array_equal(tile_cover(vp, moved, clusters, (100, 100), 10)[:6], expected[:6])
+    # A point behind the camera: every tile may be touched.
+    assert tile_cover(vp, [*v[:5], [0.0, 0.0, 150.0]], clusters, (100, 100), 10) is None
+    # No triangles: nothing to resolve.
+    empty = tile_clusters(vp, v, np.zeros((0, 3), int), (100, 100), 10)
+    assert not tile_cover(vp, v, empty, (100, 100), 10).any()
+
+
+def test_cover_quads_by_hand():
+    # Tiles of 10 in a 25 x 20 image: source row 0 (bottom) covers tiles 0-1, row 1 tile 2.
+    cover = np.array([[True, True, False], [False, False, True]])
+    quads = cover_quads(cover, 10, (25, 20)).reshape(-1, 6, 2)
+    assert quads.dtype == np.float32 and len(quads) == 2
+    # Row 0: x 0..20 px, source rows 0..10 -> output rows 10..20 (the resolve flips).
+    assert quads[0].min(axis=0) == pytest.approx([-1.0, 0.0])
+    assert quads[0].max(axis=0) == pytest.approx([0.6, 1.0])
+    # Row 1: x 20..25 (clipped to the image), output rows 0..10.
+    assert quads[1].min(axis=0) == pytest.approx([0.6, -1.0])
+    assert quads[1].max(axis=0) == pytest.approx([1.0, 0.0])
+    # None: the whole image, one run per row.
+    whole = cover_quads(None, 10, (25, 20)).reshape(-1, 6, 2)
+    assert len(whole) == 2
+    assert whole.min(axis=(0, 1)) == pytest.approx([-1, -1])
+    assert whole.max(axis=(0, 1)) == pytest.approx([1, 1])
 
 
 def test_vertex_block_normals_by_hand():
@@ -62,30 +90,32 @@ from stimuli.encode.colour import output
 from stimuli.face.face import load_face
 from stimuli.render.outputs import LINEAR_FLOAT
 from visemes.datafiles import load_table
-face = load_face("default")  # the generated face: its dense mesh and framing
-table = dict(load_table("stimuli.face", "default").data)
-if FULL:
-    R.pixel_rect = lambda bounds, size: (0, 0, size[0], size[1])
 out = {}
-for aa in ("msaa4", "ssaa2"):
-    for outs in ([output("v", "bt709", "uint8")],
-                 [output("a", "srgb", "uint16"), LINEAR_FLOAT]):
-        with R.FaceRenderer(face.parts, size=(160, 120), antialias=aa, outputs=outs,
-                            landmarks=face.landmarks, face_table=table) as r:
-            h, lums = hashlib.sha256(), []
-            frames = r.render_sequence(face.pose({"jaw_deg": j}) for j in (0.0, 18.0))
-            for f in frames:
-                for k in sorted(f.images):
-                    h.update(f.images[k].tobytes())
-                lums.append(f.mean_luminance.hex())
-            x, y, w, hh = r._rect()
-            out[aa + str(len(outs))] = [h.hexdigest(), lums, w * hh / (160 * 120)]
+for name in ("default", "human"):  # the generated face, and the head and shoulders
+    face = load_face(name)
+    table = dict(load_table("stimuli.face", name).data)
+    if FULL:
+        R.tile_cover = lambda *a: None
+    for aa in ("msaa4", "ssaa2"):
+        for outs in ([output("v", "bt709", "uint8")],
+                     [output("a", "srgb", "uint16"), LINEAR_FLOAT]):
+            with R.FaceRenderer(face.parts, size=(320, 240), antialias=aa, outputs=outs,
+                                landmarks=face.landmarks, face_table=table) as r:
+                h, lums, covered = hashlib.sha256(), [], []
+                frames = r.render_sequence(face.pose({"jaw_deg": j}) for j in (0.0, 18.0))
+                for f in frames:
+                    for k in sorted(f.images):
+                        h.update(f.images[k].tobytes())
+                    lums.append(f.mean_luminance.hex())
+                    c = r._covered()
+                    covered.append(1.0 if c is None else float(c.mean()))
+                out[name + aa + str(len(outs))] = [h.hexdigest(), lums, max(covered)]
 print(json.dumps(out))
 """
 
 
 @pytest.mark.render
-def test_rect_resolve_equals_full_resolve():
+def test_tile_resolve_equals_full_resolve():
     got = {}
     for full in (False, True):
         p = run_python(CASE.replace("FULL", str(full)))
@@ -94,9 +124,10 @@ def test_rect_resolve_equals_full_resolve():
     for key, (digest, lums, fraction) in got[False].items():
         assert digest == got[True][key][0], key
         assert lums == got[True][key][1], key
-        # The optimisation engages: the front view's rectangle is about a third of the image.
+        # The optimisation engages: in the front view the head covers well under half of
+        # the image, its tiles about a third (the shoulders reach both sides of the frame).
         assert 0.2 < fraction < 0.5, (key, fraction)
-        assert np.isclose(got[True][key][2], 1.0)
+        assert got[True][key][2] == 1.0
 
 
 HELD = r"""

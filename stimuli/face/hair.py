@@ -91,6 +91,23 @@ def split_triangles(tris: np.ndarray, weights: np.ndarray, parents: np.ndarray):
     return new, np.vstack([weights, w]), np.vstack([parents, par])
 
 
+def hairline_height(points: np.ndarray, eye_mid: np.ndarray, p: dict):
+    """How far (mm) each point (N, 3) is above the hairline, and its azimuth (degrees from
+    the front, about a vertical axis ``centre_behind_eyes`` mm behind the eyes' midpoint)."""
+    rel = np.asarray(points) - eye_mid
+    az = np.degrees(np.abs(np.arctan2(rel[:, 0], rel[:, 2] + p["centre_behind_eyes"])))
+    return rel[:, 1] - np.interp(az, p["hairline_azimuth"], p["hairline_y"]), az
+
+
+def covered_faces(skin: np.ndarray, faces: np.ndarray, eye_mid: np.ndarray, p: dict):
+    """(M,) bool: the skin ``faces`` the haircut of :func:`hair_shell` always hides, those
+    whose every corner is at least ``taper_mm`` above the hairline.  The shell stands at its
+    full thickness over them, and its edge lies under the skin below the hairline, so the
+    scalp there is closed in from every view (a render test checks it, byte for byte)."""
+    above, _ = hairline_height(skin, eye_mid, p)
+    return np.all(above[np.asarray(faces)] >= p["taper_mm"], axis=1)
+
+
 def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 1):
     """The haircut: (vertices (V, 3), triangles (T, 3), skin parents (V, 3) and barycentric
     weights (V, 3) of each vertex, thickness per vertex (V,) mm).
@@ -100,9 +117,7 @@ def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 1):
     scalp."""
 
     def above_line(points):
-        rel = points - eye_mid
-        az = np.degrees(np.abs(np.arctan2(rel[:, 0], rel[:, 2] + p["centre_behind_eyes"])))
-        return rel[:, 1] - np.interp(az, p["hairline_azimuth"], p["hairline_y"]), az
+        return hairline_height(points, eye_mid, p)
 
     above, _ = above_line(skin)
     # The shell reaches ``taper_mm`` below the hairline, where it is under the skin: its edge

@@ -227,7 +227,7 @@ def _hair_params(reader: Reader) -> dict:
 def _hair(face, reader: Reader, faces: np.ndarray, params: dict) -> None:
     """Brow strands and the haircut, both carried by the skin (:mod:`stimuli.face.hair`)."""
     from stimuli.face.builtin import _material
-    from stimuli.face.hair import brow_strands, hair_shell, skin_normals
+    from stimuli.face.hair import brow_strands, covered_faces, hair_shell, skin_normals
     from stimuli.face.mesh import Part
 
     rest = face.parts["skin"].vertices
@@ -256,6 +256,9 @@ def _hair(face, reader: Reader, faces: np.ndarray, params: dict) -> None:
     face.parts.clear()
     face.parts.update({"hair": hair, **others})
     face.followers["hair"] = (parents, weights)
+    skin = face.parts["skin"]
+    covered = covered_faces(skin.vertices, skin.faces, eye_mid, hp)
+    face.parts["skin"] = replace(skin, covered=covered)
 
 
 def _lash_params(reader: Reader) -> dict:

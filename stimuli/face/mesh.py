@@ -23,6 +23,9 @@ class Part:
     lips : (N,) float64 in [0, 1], or None
         How much each vertex is lip (the red lip and its wet inner lining), for the renderer's
         lips material.  None: not known (the renderer then infers it from the colours).
+    covered : (M,) bool, or None
+        Faces another part always hides from every view (the scalp under a haircut): the
+        renderer's reduced level of detail does not draw them.  None: none.
     """
 
     name: str
@@ -31,6 +34,7 @@ class Part:
     colours: np.ndarray
     material: dict
     lips: np.ndarray | None = None
+    covered: np.ndarray | None = None
 
 
 def vertex_normals_operator(n_vertices: int, faces: np.ndarray):

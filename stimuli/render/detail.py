@@ -175,7 +175,8 @@ def drawn_faces(
     detail: Detail,
     mm_per_px: float,
 ) -> dict[str, np.ndarray]:
-    """The triangles to draw for every part: reduced for ``detail.parts``, whole otherwise.
+    """The triangles to draw for every part: reduced for ``detail.parts`` (less the faces a
+    part marks ``covered``, always hidden by another part), whole otherwise.
 
     ``poses`` are reference poses (part name -> (N, 3) mm; a part a pose lacks is at rest);
     the rest pose is always the first.  ``materials`` are the renderer's per-vertex material
@@ -187,6 +188,9 @@ def drawn_faces(
         if not detail.reduce or name not in detail.parts:
             out[name] = faces
             continue
+        covered = getattr(part, "covered", None)
+        if covered is not None:  # always hidden by another part: never drawn
+            faces = faces[~np.asarray(covered, dtype=bool)]
         rest = np.asarray(part.vertices, dtype=np.float64)
         x = [rest] + [np.asarray(p.get(name, rest), dtype=np.float64) for p in poses]
         if any(a.shape != rest.shape for a in x):

@@ -103,13 +103,27 @@ def compile_program(gl, vertex: str, fragment: str):
         raise RuntimeError(f"lipstim shader failed to compile: {str(exc)[:2000]}") from None
 
 
-def table_texture(gl, values: np.ndarray) -> int:
-    data = np.ascontiguousarray(values, dtype=np.float32)
-    tex = gl.glGenTextures(1)
-    gl.glBindTexture(gl.GL_TEXTURE_1D, tex)
-    gl.glTexParameteri(gl.GL_TEXTURE_1D, gl.GL_TEXTURE_MIN_FILTER, gl.GL_NEAREST)
-    gl.glTexParameteri(gl.GL_TEXTURE_1D, gl.GL_TEXTURE_MAG_FILTER, gl.GL_NEAREST)
-    gl.glTexParameteri(gl.GL_TEXTURE_1D, gl.GL_TEXTURE_MAX_LEVEL, 0)
-    gl.glTexImage1D(gl.GL_TEXTURE_1D, 0, gl.GL_R32F, len(data), 0, gl.GL_RED, gl.GL_FLOAT, data)
-    gl.glBindTexture(gl.GL_TEXTURE_1D, 0)
-    return tex
+# Uniform-block binding points of the transfer tables (the shaders' EncodeTable, DecodeTable).
+ENCODE_BINDING, DECODE_BINDING = 0, 1
+
+
+def table_buffer(gl, values: np.ndarray) -> int:
+    """A uniform buffer holding ``values`` ``(N,)`` as a std140 ``vec4[ceil(N / 4)]`` (zero
+    padded), read by the shaders as ``table[i >> 2][i & 3]``.  On llvmpipe a uniform read
+    costs far less than a texel fetch, and a resolve does 18 table reads per pixel."""
+    data = np.zeros(-(-len(values) // 4) * 4, dtype=np.float32)
+    data[: len(values)] = np.asarray(values, dtype=np.float32)
+    if data.nbytes > gl.glGetIntegerv(gl.GL_MAX_UNIFORM_BLOCK_SIZE):
+        raise RuntimeError(f"a {len(values)}-entry table exceeds this GL's uniform block size")
+    ubo = gl.glGenBuffers(1)
+    gl.glBindBuffer(gl.GL_UNIFORM_BUFFER, ubo)
+    gl.glBufferData(gl.GL_UNIFORM_BUFFER, data.nbytes, data, gl.GL_STATIC_DRAW)
+    gl.glBindBuffer(gl.GL_UNIFORM_BUFFER, 0)
+    return ubo
+
+
+def bind_block(gl, program: int, block: str, binding: int) -> None:
+    """Point ``program``'s uniform block ``block`` (if it has one) at ``binding``."""
+    index = gl.glGetUniformBlockIndex(program, block)
+    if index != gl.GL_INVALID_INDEX:
+        gl.glUniformBlockBinding(program, index, binding)

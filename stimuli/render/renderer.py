@@ -21,9 +21,9 @@ light into RGBA16F, or RGBA32F when a float32 output is asked for.  The sidecar 
 
 Per frame only what must be done is done: the index buffer may be reduced where the surface is
 flat (``detail``, :mod:`stimuli.render.detail`; positions and normals stay the full mesh's), and
-the resolve pass covers only the rectangle the projected vertices can reach, the rest cleared
-to the values the resolve gives for bare background (measured once, so the bytes are the same),
-and in a sequence a frame that repeats the previous frame's positions is copied, not drawn.
+the resolve pass covers only the tiles the projected triangles can reach, the rest cleared to
+the values the resolve gives for bare background (measured once, so the bytes are the same;
+:mod:`stimuli.render.resolve`), and in a sequence a frame that repeats the previous frame's positions is copied, not drawn.
 """
 
 from __future__ import annotations
@@ -38,18 +38,20 @@ from stimuli.render.detail import ALGORITHM, Detail, drawn_faces, load_detail
 from stimuli.render.materials import vertex_materials
 from stimuli.render.outputs import (
     LINEAR_FLOAT,
-    READ_TYPES,
     Output,
     RenderedFrame,
     working_buffer,
 )
 from stimuli.render.pyrender_adapter import (
+    ENCODE_BINDING,
+    bind_block,
     compile_program,
     import_pyrender,
     make_context,
     release_context,
-    table_texture,
+    table_buffer,
 )
+from stimuli.render.resolve import TILE, Resolve
 from stimuli.render.scene import (
     Camera,
     Lighting,
@@ -59,7 +61,7 @@ from stimuli.render.scene import (
     load_view,
 )
 from stimuli.render.targets import colour_texture, framebuffer, renderbuffer
-from stimuli.render.vertices import ndc_bounds, normal_topology, pixel_rect, vertex_block
+from stimuli.render.vertices import normal_topology, tile_clusters, tile_cover, vertex_block
 from visemes.errors import LipstimError
 
 ANTIALIASING = {"ssaa2": (2, 0), "msaa4": (1, 4), "none": (1, 0)}  # name -> (scale, samples)
@@ -217,7 +219,13 @@ class FaceRenderer:
             [self._vertex_block(n, np.asarray(self._parts[n].vertices)) for n in names]
         )
         self._last = {n: np.array(self._parts[n].vertices, dtype=np.float64) for n in names}
-        self._bounds = {n: ndc_bounds(self._view_proj, b[:, :3]) for n, b in
+        self._clusters = {
+            n: tile_clusters(
+                self._view_proj, self._parts[n].vertices, self._drawn[n], self.size, TILE
+            )
+            for n in names
+        }
+        self._covers = {n: self._cover(n, b[:, :3]) for n, b in
                         zip(names, np.split(dynamic, starts[1:-1]), strict=True)}  # fmt: skip
 
         self._vao = gl.glGenVertexArrays(1)
@@ -237,17 +245,10 @@ class FaceRenderer:
         gl.glBindBuffer(gl.GL_ELEMENT_ARRAY_BUFFER, ebo)
         gl.glBufferData(gl.GL_ELEMENT_ARRAY_BUFFER, indices.nbytes, indices, gl.GL_STATIC_DRAW)
         gl.glBindVertexArray(0)
-        self._empty_vao = gl.glGenVertexArrays(1)
-
-        self._textures = {}
-        for o in self.outputs:
-            if o.encoded:
-                self._textures[o.name] = table_texture(gl, o.table)
-        if self._coded is not None:
-            self._textures["decode"] = table_texture(gl, self._coded.inverse)
+        self._encode = table_buffer(gl, self._coded.table) if self._coded is not None else None
         self._build_shading()
         self._build_targets()
-        self._calibrate()
+        self._resolver.calibrate(self._work_fbo, self._clear)
 
     def _build_shading(self) -> None:
         self._programs = {}
@@ -277,8 +278,7 @@ class FaceRenderer:
         gl.glUniform3fv(u("u_light_dir"), len(dirs), dirs)
         gl.glUniform3fv(u("u_light_rad"), len(rads), rads)
         gl.glUniform1f(u("u_exposure"), self.exposure)
-        if self._coded is not None:
-            gl.glUniform1i(u("u_table"), 0)
+        bind_block(gl, prog, "EncodeTable", ENCODE_BINDING)
         gl.glUseProgram(0)
         return prog
 
@@ -294,41 +294,8 @@ class FaceRenderer:
         depth = renderbuffer(gl, gl.GL_DEPTH_COMPONENT24, samples, w * k, h * k)
         self._source = colour_texture(gl, fmt, samples, w * k, h * k)
         self._work_fbo = framebuffer(gl, [("tex", *self._source)], depth, self.backend)
-        out_fmt = {
-            "uint8": gl.GL_RGBA8,
-            "uint16": gl.GL_RGBA16,
-            "float16": gl.GL_RGBA16F,
-            "float32": gl.GL_RGBA32F,
-        }
-        self._passes = []
-        for i, o in enumerate(self.outputs):
-            attachments = [("rb", None, renderbuffer(gl, out_fmt[o.dtype], 0, w, h))]
-            if i == 0:
-                attachments.append(("rb", None, renderbuffer(gl, gl.GL_R32F, 0, w, h)))
-            fbo = framebuffer(gl, attachments, None, self.backend)
-            defines = {"SAMPLES": max(samples, 1), "SCALE": k}
-            if self._coded is not None:
-                defines["CODED_SOURCE"] = True
-            if o.encoded:
-                defines.update(ENCODE=True, TABLE_N=len(o.table))
-            if i == 0:
-                defines["LUMINANCE"] = True
-            prog = compile_program(
-                gl,
-                shaders.source(shaders.FULLSCREEN_VS, {}),
-                shaders.source(shaders.RESOLVE_FS, defines),
-            )
-            gl.glUseProgram(prog)
-            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_source"), 0)
-            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_table"), 1)
-            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_decode"), 2)
-            gl.glUniform1i(gl.glGetUniformLocation(prog, "u_height"), h)
-            gl.glUniform3fv(
-                gl.glGetUniformLocation(prog, "u_luminance_weights"),
-                1,
-                np.asarray(BT709_LUMINANCE, np.float32),
-            )
-            self._passes.append((o, fbo, prog))
+        self._resolver = Resolve(gl, self.outputs, self._coded, self._source, self.size, k,
+                                 samples, BT709_LUMINANCE, self.backend)  # fmt: skip
         gl.glUseProgram(0)
         gl.glPixelStorei(gl.GL_PACK_ALIGNMENT, 1)
         gl.glEnable(gl.GL_CULL_FACE)
@@ -369,8 +336,7 @@ class FaceRenderer:
                 continue  # unchanged since the last upload: nothing to send
             self._last[name] = pos.copy()
             pos32 = pos.astype(np.float32)
-            blocks.append((name, self._vertex_block(name, pos32),
-                           ndc_bounds(self._view_proj, pos32)))  # fmt: skip
+            blocks.append((name, self._vertex_block(name, pos32), self._cover(name, pos32)))
         return blocks
 
     def _send(self, blocks: list[tuple]) -> None:
@@ -379,10 +345,10 @@ class FaceRenderer:
             return
         gl = self._gl
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._dynamic)
-        for name, block, bounds in blocks:
+        for name, block, cover in blocks:
             start = self._ranges[name][0]
             gl.glBufferSubData(gl.GL_ARRAY_BUFFER, start * 24, block.nbytes, block)
-            self._bounds[name] = bounds
+            self._covers[name] = cover
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
 
     def upload(self, positions: Mapping[str, np.ndarray]) -> None:
@@ -403,8 +369,7 @@ class FaceRenderer:
         gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
         gl.glEnable(gl.GL_DEPTH_TEST)
         if self._coded is not None:
-            gl.glActiveTexture(gl.GL_TEXTURE0)
-            gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures[self._coded.name])
+            gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, ENCODE_BINDING, self._encode)
         gl.glBindVertexArray(self._vao)
         for per_pixel, first, count in self._draws:
             gl.glUseProgram(self._programs[per_pixel])
@@ -413,88 +378,14 @@ class FaceRenderer:
             )
         gl.glFlush()
 
-    def _resolve(self, rect: tuple[int, int, int, int] | None) -> None:
-        """Run every output's resolve-and-encode pass: over ``rect`` (output window
-        coordinates) with the pixels outside it cleared to the background's own result, or
-        over the whole image (None)."""
-        gl = self._gl
-        w, h = self.size
-        gl.glDisable(gl.GL_DEPTH_TEST)
-        gl.glBindVertexArray(self._empty_vao)
-        gl.glViewport(0, 0, w, h)
-        for i, (o, fbo, prog) in enumerate(self._passes):
-            gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
-            if rect is not None:
-                colour, lum = self._outside[i]
-                gl.glClearBufferfv(gl.GL_COLOR, 0, colour)
-                if lum is not None:
-                    gl.glClearBufferfv(gl.GL_COLOR, 1, lum)
-                gl.glEnable(gl.GL_SCISSOR_TEST)
-                gl.glScissor(*rect)
-            gl.glUseProgram(prog)
-            gl.glActiveTexture(gl.GL_TEXTURE0)
-            gl.glBindTexture(*self._source)
-            if o.encoded:
-                gl.glActiveTexture(gl.GL_TEXTURE1)
-                gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures[o.name])
-            if self._coded is not None:
-                gl.glActiveTexture(gl.GL_TEXTURE2)
-                gl.glBindTexture(gl.GL_TEXTURE_1D, self._textures["decode"])
-            gl.glDrawArrays(gl.GL_TRIANGLES, 0, 3)
-            gl.glDisable(gl.GL_SCISSOR_TEST)
+    def _cover(self, name: str, positions: np.ndarray) -> np.ndarray | None:
+        """The output tiles part ``name``'s drawn triangles can touch at ``positions``."""
+        return tile_cover(self._view_proj, positions, self._clusters[name], self.size, TILE)
 
-    def _read(self, index: int, attachment: int, dtype: str, channels: int) -> np.ndarray:
-        gl = self._gl
-        w, h = self.size
-        gl_type, np_type = READ_TYPES[dtype]
-        image = np.empty((h, w, channels) if channels > 1 else (h, w), np_type)
-        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._passes[index][1])
-        gl.glReadBuffer(gl.GL_COLOR_ATTACHMENT0 + attachment)
-        fmt = gl.GL_RGB if channels == 3 else gl.GL_RED
-        gl.glReadPixels(0, 0, w, h, fmt, getattr(gl, gl_type), image.ctypes.data)
-        return image
-
-    def _calibrate(self) -> None:
-        """What every output (and the luminance) holds where nothing is drawn: resolve a
-        frame of background alone once and keep its values, so each frame need only resolve
-        the rectangle its parts can reach and clear the rest to exactly these."""
-        gl = self._gl
-        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, self._work_fbo)
-        gl.glClearColor(*self._clear)
-        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
-        self._resolve(None)
-        scale = {"uint8": 255.0, "uint16": 65535.0}
-        self._outside = []
-        for i, (o, _, _) in enumerate(self._passes):
-            pixel = self._read(i, 0, o.dtype, 3)[0, 0].astype(np.float64)
-            colour = np.r_[pixel / scale.get(o.dtype, 1.0), 1.0].astype(np.float32)
-            lum = None
-            if i == 0:
-                lum = np.array([self._read(i, 1, "float32", 1)[0, 0], 0, 0, 0], np.float32)
-            self._outside.append((colour, lum))
-        gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, 0)
-
-    def _rect(self) -> tuple[int, int, int, int]:
-        """The output rectangle the parts as last sent can reach (output window coordinates;
-        the resolve flips the image, row 0 at the top, so the rectangle flips too)."""
-        parts = list(self._bounds.values())
-        bounds = None
-        if all(b is not None for b in parts):
-            bounds = (min(b[0] for b in parts), max(b[1] for b in parts),
-                      min(b[2] for b in parts), max(b[3] for b in parts))  # fmt: skip
-        w, h = self.size
-        x, y, rw, rh = pixel_rect(bounds, (w, h))
-        return x, h - y - rh, rw, rh
-
-    def _read_outputs(self) -> RenderedFrame:
-        """Read back every output (and the mean luminance) of the last resolve."""
-        images, luminance = {}, 0.0
-        for i, o in enumerate(o for o, _, _ in self._passes):
-            images[o.name] = self._read(i, 0, o.dtype, 3)
-            if i == 0:
-                luminance = float(np.mean(self._read(i, 1, "float32", 1), dtype=np.float64))
-        self._gl.glBindFramebuffer(self._gl.GL_FRAMEBUFFER, 0)
-        return RenderedFrame(images, luminance)
+    def _covered(self) -> np.ndarray | None:
+        """The tiles any part as last sent can touch (None: any tile)."""
+        covers = list(self._covers.values())
+        return None if any(c is None for c in covers) else np.logical_or.reduce(covers)
 
     def render_frame(self, positions: Mapping[str, np.ndarray] | None = None) -> RenderedFrame:
         """Draw one frame and read back every output.
@@ -507,8 +398,8 @@ class FaceRenderer:
         self._platform.make_current()
         self._send(self.prepare(positions or {}))
         self._draw()
-        self._resolve(self._rect())
-        return self._read_outputs()
+        self._resolver.resolve(self._covered())
+        return self._resolver.read()
 
     def render_sequence(
         self, frames: Iterable[Mapping[str, np.ndarray]]
@@ -537,8 +428,8 @@ class FaceRenderer:
                 nxt = next(it, None)
                 blocks = self.prepare(nxt) if nxt is not None else None
                 self._platform.make_current()
-                self._resolve(self._rect())
-                frame = self._read_outputs()
+                self._resolver.resolve(self._covered())
+                frame = self._resolver.read()
                 # Keep a private copy only when the next frame repeats this one (the caller
                 # may reuse the arrays it is given).
                 held = frame.copy() if blocks is not None and not blocks else None

@@ -27,7 +27,10 @@ Two passes per frame:
    row 0 is the top, and writes the output's encoding: a transfer table (built by
    colour-science, see :mod:`stimuli.encode.colour`) sampled at L = (k / (N - 1))^2 and
    interpolated linearly, or linear light unchanged.  The first output's pass also writes
-   the pixel's relative luminance (clipped to [0, 1]) to a second attachment.
+   the pixel's relative luminance (clipped to [0, 1]) to a second attachment.  It runs only
+   over the tiles the drawn triangles can touch (:mod:`stimuli.render.resolve`).  The tables
+   are uniform buffers (std140 ``vec4`` arrays): on llvmpipe a uniform read costs far less
+   than a texel fetch.
 
 The transfer functions are never written as formulas here: tables carry them.
 """
@@ -93,12 +96,13 @@ void main() {
 """
 
 ENCODE_FN = """
-uniform sampler1D u_table;
+layout(std140) uniform EncodeTable { vec4 u_table[(TABLE_N + 3) / 4]; };
+float table_at(int i) { return u_table[i >> 2][i & 3]; }
 float encode1(float L) {
     float x = sqrt(clamp(L, 0.0, 1.0)) * float(TABLE_N - 1);
     int i = min(int(x), TABLE_N - 2);
     float t = x - float(i);
-    return mix(texelFetch(u_table, i, 0).r, texelFetch(u_table, i + 1, 0).r, t);
+    return mix(table_at(i), table_at(i + 1), t);
 }
 vec3 encode(vec3 c) { return vec3(encode1(c.r), encode1(c.g), encode1(c.b)); }
 """
@@ -131,10 +135,10 @@ void main() {
 }
 """
 
-FULLSCREEN_VS = """
+RESOLVE_VS = """
+layout(location = 0) in vec2 a_ndc;  // the corners of the covered tiles' quads
 void main() {
-    vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
-    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+    gl_Position = vec4(a_ndc, 0.0, 1.0);
 }
 """
 
@@ -147,7 +151,7 @@ uniform sampler2D u_source;
 uniform int u_height;
 uniform vec3 u_luminance_weights;
 #ifdef CODED_SOURCE
-uniform sampler1D u_decode;
+layout(std140) uniform DecodeTable { vec4 u_decode[64]; };
 #endif
 #ifdef ENCODE
 ENCODE_FN
@@ -164,8 +168,8 @@ vec3 fetch(ivec2 p, int s) {
 #endif
 #ifdef CODED_SOURCE
     ivec3 k = ivec3(c * 255.0 + 0.5);
-    c = vec3(texelFetch(u_decode, k.r, 0).r, texelFetch(u_decode, k.g, 0).r,
-             texelFetch(u_decode, k.b, 0).r);
+    c = vec3(u_decode[k.r >> 2][k.r & 3], u_decode[k.g >> 2][k.g & 3],
+             u_decode[k.b >> 2][k.b & 3]);
 #endif
     return c;
 }
