@@ -221,8 +221,10 @@ def test_default_face_reduced_looks_the_same_and_draws_the_mouth_whole(tmp_path)
     total = sum(reduced["triangles"].values())
     drawn = sum(reduced["triangles_drawn"].values())
     assert drawn < 0.6 * total  # the point of it: well under two thirds as many triangles
-    for part in ("teeth_upper", "teeth_lower", "tongue", "mouth"):  # never reduced
-        assert reduced["triangles_drawn"][part] == reduced["triangles"][part]
+    for part in ("teeth_upper", "teeth_lower", "tongue", "mouth"):  # never reduced: only
+        # their back faces are left out (the teeth's and tongue's far sides), never their front
+        assert 0.3 * reduced["triangles"][part] < reduced["triangles_drawn"][part]
+        assert reduced["triangles_drawn"][part] < reduced["triangles"][part]
     assert reduced["algorithm"].startswith("lipstim qem-half-edge")
     assert reduced["max_error_px"] == 0.5
     # Around the lips the two renders are the same, byte for byte.
@@ -243,3 +245,68 @@ def test_cli_unknown_level_is_one_line_and_writes_nothing(tmp_path):
         "valid: full, reduced"
     ]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_facing_away_by_hand():
+    # A triangle in z = 0 facing +z (counter-clockwise seen from +z), the eye on the z axis.
+    x = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], np.float64)
+    f = np.array([[0, 1, 2], [0, 2, 1]])  # front, then the same turned round
+    assert detail.facing_away(x, f, (0.3, 0.3, 100.0), 10.0).tolist() == [False, True]
+    # Seen nearly edge on from behind: 5 degrees behind the plane is within a 10 degree
+    # margin (kept), 15 degrees is not (dropped).
+    for deg, away in ((5.0, False), (15.0, True)):
+        eye = (100 * np.cos(np.radians(deg)), 0.3, 100 * np.sin(np.radians(deg)))
+        assert detail.facing_away(x, f[1:], eye, 10.0).tolist() == [away]
+    # Away at rest, but facing the eye in another pose (its corners 1 and 2 swap places,
+    # turning it round): kept.
+    both = np.stack([x[0], x[0][[0, 2, 1]]])
+    assert detail.facing_away(both, f[1:], (0.3, 0.3, 100.0), 10.0).tolist() == [False]
+    assert detail.facing_away(both[:1], f[1:], (0.3, 0.3, 100.0), 10.0).tolist() == [True]
+
+
+CULL = r"""
+import json, dataclasses
+import numpy as np
+from stimuli.designs.stimulus import reference_poses
+from stimuli.encode.colour import output
+from stimuli.face.expressions import expression_values
+from stimuli.face.face import load_face
+from stimuli.face.params import load_face_table
+from stimuli.render.detail import load_detail
+from stimuli.render.renderer import FaceRenderer
+from visemes.targets import load_targets
+face = load_face("human")
+refs = reference_poses(face)
+t = load_targets()
+values = [{}, {"jaw_deg": 25.0, "eyelid_close_l": 1.0, "eyelid_close_r": 1.0},
+          expression_values("happiness", face.channels), expression_values("surprise", face.channels)]
+values += [dict(t[ph].values) for ph in ("AA", "UW", "M", "F", "IY")]
+poses = [face.pose(v) for v in values]
+reduced = load_detail("reduced")
+uncut = dataclasses.replace(reduced, back_face_margin_deg=None)
+table = dict(load_face_table("human").data)
+out = {}
+for view in ("front", "three-quarter", "profile", "mouth"):
+    got, drawn = [], []
+    for d in (reduced, uncut):
+        with FaceRenderer(face.parts, view=view, size=(320, 240), antialias="msaa4",
+                          landmarks=face.landmarks, outputs=[output("v", "bt709", "uint8")],
+                          detail=d, reference_poses=refs, face_table=table) as r:
+            got.append(np.stack([r.render(p) for p in poses]))
+            drawn.append(sum(len(f) for f in r._drawn.values()))
+    out[view] = [bool(np.array_equal(*got)), drawn]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.render
+def test_back_faces_left_out_change_no_pixel(tmp_path):
+    """The reduced level leaves out the triangles that face away from the camera in every
+    reference pose; in each view, over speech, blinks and expressions, the frames are the
+    same bytes as drawing them (the renderer culls back faces), with far fewer triangles."""
+    p = run_python(CULL, env={"LIPSTIM_CACHE": str(tmp_path)})
+    assert p.returncode == 0, p.stderr[-3000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    for view, (same, (cut, whole)) in got.items():
+        assert same, view
+        assert cut < 0.85 * whole, (view, cut, whole)

@@ -262,10 +262,9 @@ def test_u_and_w_are_rounded_and_protruded(face, held):
         assert 0 < w <= 0.5 * width_i, ph
         gain = M.lip_protrusion_mm(face, held[ph]) - M.lip_protrusion_mm(face, held["IY"])
         assert gain >= 5.0, (ph, gain)
-    # /u/'s opening is round: at least 0.45 as high as it is wide.  (/w/'s target holds the
-    # jaw at 2 degrees, half of /u/'s, and its opening is a rounded slit, 0.23 as high.)
-    w, h = inner_opening_width(face, held["UW"]), M.lip_aperture_mm(face, held["UW"])
-    assert h >= 0.45 * w, (h, w)
+        # The opening is round: at least 0.45 as high as it is wide.
+        h = M.lip_aperture_mm(face, held[ph])
+        assert h >= 0.45 * w, (ph, h, w)
 
 
 def test_a_is_open_i_is_spread_m_closes_f_meets_the_incisors(face, held):
@@ -290,15 +289,16 @@ def test_visible_teeth_tongue_and_closed_seam_in_renders(face):
         "tongue": (1, 0, 0),
         "mouth": (1, 0, 1),
     }
-    poses = [dict(t[ph].values) for ph in ("AA", "IY", "UW", "M")]
+    poses = [dict(t[ph].values) for ph in ("AA", "IY", "UW", "M", "W")]
     images, _ = renders(face, "front", poses, size=(1280, 720), parts=flat(face, colours))
 
     def count(img, rgb):
         return int(is_colour(img, rgb).sum())
 
-    aa, iy, uw, m = images
+    aa, iy, uw, m, w = images
     assert count(aa, (0, 1, 0)) > 150 and count(aa, (1, 0, 0)) > 150  # /a/: incisors, tongue
     assert count(uw, (0, 1, 0)) <= 0.25 * count(iy, (0, 1, 0))  # /u/ hides the incisors
+    assert count(w, (0, 1, 0)) <= 0.25 * count(iy, (0, 1, 0))  # and so does /w/
     gap = sum(count(m, c) for c in ((0, 1, 0), (0, 0, 1), (1, 0, 0), (1, 0, 1)))
     assert gap == 0  # /m/: no pixel through the closed lips
 
@@ -331,25 +331,28 @@ def test_upper_lashes_turn_with_the_lid(face):
 
 PROFILE_MISSED = pytest.mark.xfail(
     strict=True,
-    reason="OpenCV's profile cascade does not find this head's profile (hm08's eye is nearly "
-    "hidden there); the generated faces get 5-12 detections. Known gap of the human talker.",
+    reason="On the default grey18 background OpenCV's profile cascade does not find this "
+    "head's profile: the skin's luminance is close to the background's and hm08's eye is "
+    "nearly hidden in profile (23 eye pixels at 1280x720, the generated face 145). Known gap.",
 )
 
 
 @pytest.mark.render
 @pytest.mark.parametrize(
-    "view, cascade",
+    "view, cascade, background",
     [
-        ("front", "haarcascade_frontalface_default.xml"),
-        ("three-quarter", "haarcascade_frontalface_default.xml"),
-        pytest.param("profile", "haarcascade_profileface.xml", marks=PROFILE_MISSED),
+        ("front", "haarcascade_frontalface_default.xml", "grey18"),
+        ("three-quarter", "haarcascade_frontalface_default.xml", "grey18"),
+        ("profile", "haarcascade_profileface.xml", "white"),
+        pytest.param("profile", "haarcascade_profileface.xml", "grey18", marks=PROFILE_MISSED),
     ],
 )
-def test_opencv_detector_finds_the_talker(face, view, cascade):
+def test_opencv_detector_finds_the_talker(face, view, cascade, background):
     """OpenCV's stock Haar cascades, asked for three neighbouring detections as on the
-    generated faces, at rest and with the mouth open."""
+    generated faces, at rest and with the mouth open (the profile on the ``white``
+    background preset, where the silhouette has contrast)."""
     t = load_targets()
-    images, _ = renders(face, view, [{}, dict(t["AA"].values)])
+    images, _ = renders(face, view, [{}, dict(t["AA"].values)], background=background)
     for image, label in zip(images, ("rest", "open"), strict=True):
         assert len(detect(cascade, image, neighbours=3)) >= 1, (view, label)
 

@@ -18,7 +18,8 @@ PRESETS = ("default", "adult_female", "adult_male", "child")
 OPEN = {"jaw_deg": 14.0, "risorius_l": 0.1, "risorius_r": 0.1}  # /AA/
 
 
-def renders(face, view, poses, size=(640, 480), parts=None, antialias="none"):
+def renders(face, view, poses, size=(640, 480), parts=None, antialias="none",
+            background="grey18"):  # fmt: skip
     """sRGB uint8 images of the poses in a view through lipstim's renderer (no supersampling:
     the detectors do not need it), and the camera it framed."""
     from stimuli.encode.colour import output
@@ -33,6 +34,7 @@ def renders(face, view, poses, size=(640, 480), parts=None, antialias="none"):
         outputs=[output("srgb", "srgb", "uint8")],
         landmarks=face.landmarks,
         face_table=None if parts else dict(load_face_table(face.name).data),
+        background=background,
     ) as r:
         return [r.render(face.pose(p)) for p in poses], r.camera
 

@@ -81,6 +81,7 @@ class Detail:
     max_colour: float = 0.0
     max_turn_deg: float = 0.0
     mouth_radius_mm: float = 0.0
+    back_face_margin_deg: float | None = None
 
     def limits(self, mm_per_px: float) -> DetailLimits:
         return DetailLimits(self.max_error_px * mm_per_px, self.max_normal_deg,
@@ -93,7 +94,7 @@ class Detail:
 
 
 PRESET_KEYS = ("reduce", "parts", "max_error_px", "max_normal_deg", "max_colour",
-               "max_turn_deg", "mouth_radius_mm")  # fmt: skip
+               "max_turn_deg", "mouth_radius_mm", "back_face_margin_deg")  # fmt: skip
 
 
 def load_detail(name: str = "reduced", presets: str | Path = "detail") -> Detail:
@@ -117,9 +118,11 @@ def load_detail(name: str = "reduced", presets: str | Path = "detail") -> Detail
     if not isinstance(parts, list) or not all(isinstance(x, str) for x in parts):
         raise table.error(f"{where}.parts", "must be a list of part names")
     n = lambda key, lo, hi: table.number(spec, key, where, lo=lo, hi=hi)  # noqa: E731
+    margin = n("back_face_margin_deg", 0.0, 90.0) if "back_face_margin_deg" in spec else None
     return Detail(name, True, tuple(parts), n("max_error_px", 0.0, 10.0),
                   n("max_normal_deg", 0.0, 90.0), n("max_colour", 0.0, 1.0),
-                  n("max_turn_deg", 0.0, 90.0), n("mouth_radius_mm", 0.0, 500.0))  # fmt: skip
+                  n("max_turn_deg", 0.0, 90.0), n("mouth_radius_mm", 0.0, 500.0),
+                  margin)  # fmt: skip
 
 
 def reference_pose_values(channels: Sequence[str], presets: str | Path = "detail") -> list[dict]:
@@ -174,23 +177,22 @@ def drawn_faces(
     landmarks: Mapping,
     detail: Detail,
     mm_per_px: float,
+    eye: Sequence[float] | None = None,
 ) -> dict[str, np.ndarray]:
     """The triangles to draw for every part: reduced for ``detail.parts`` (less the faces a
     part marks ``covered``, always hidden by another part), whole otherwise.
 
     ``poses`` are reference poses (part name -> (N, 3) mm; a part a pose lacks is at rest);
     the rest pose is always the first.  ``materials`` are the renderer's per-vertex material
-    values; ``mm_per_px`` converts the preset's pixel limits to mm at the face."""
+    values; ``mm_per_px`` converts the preset's pixel limits to mm at the face.  With the
+    camera's ``eye`` (mm) and a preset's ``back_face_margin_deg``, the triangles of every part
+    that face away from the eye by more than that margin in the rest pose and every
+    reference pose are left out too (:func:`facing_away`)."""
     out = {}
     limits = detail.limits(mm_per_px)
+    cull = detail.reduce and detail.back_face_margin_deg is not None and eye is not None
     for name, part in parts.items():
         faces = np.asarray(part.faces, dtype=np.int64)
-        if not detail.reduce or name not in detail.parts:
-            out[name] = faces
-            continue
-        covered = getattr(part, "covered", None)
-        if covered is not None:  # always hidden by another part: never drawn
-            faces = faces[~np.asarray(covered, dtype=bool)]
         rest = np.asarray(part.vertices, dtype=np.float64)
         x = [rest] + [np.asarray(p.get(name, rest), dtype=np.float64) for p in poses]
         if any(a.shape != rest.shape for a in x):
@@ -199,20 +201,54 @@ def drawn_faces(
                 f"{next(a.shape for a in x if a.shape != rest.shape)}, not {rest.shape}"
             )
         x = np.stack(x)
-        lips = part.lips if getattr(part, "lips", None) is not None else np.zeros(len(rest))
-        attributes = np.hstack([np.sqrt(np.clip(np.asarray(part.colours, dtype=np.float64),
-                                                0.0, 1.0)), np.asarray(lips)[:, None]])  # fmt: skip
-        keep = (mouth_keep(rest, landmarks, detail.mouth_radius_mm) if name == "skin"
-                else np.zeros(len(rest), dtype=bool))  # fmt: skip
-        mats = np.asarray(materials[name])
-        h = hashlib.sha256(json.dumps([ALGORITHM, detail.as_dict(), repr(float(mm_per_px)),
-                                       name]).encode())  # fmt: skip
-        for a in (faces, x, attributes, mats, keep):
-            h.update(str(a.shape).encode() + str(a.dtype).encode())
-            h.update(np.ascontiguousarray(a).tobytes())
-        compute = functools.partial(reduce_faces, faces, x, attributes, mats, keep, limits)
-        out[name] = _cached(h.hexdigest(), len(rest), compute)
+        if not detail.reduce or name not in detail.parts:
+            out[name] = faces
+        else:
+            out[name] = _reduced(name, part, faces, x, materials, landmarks, detail, limits,
+                                 mm_per_px)  # fmt: skip
+        if cull:
+            out[name] = out[name][~facing_away(x, out[name], eye, detail.back_face_margin_deg)]
     return out
+
+
+def facing_away(x: np.ndarray, faces: np.ndarray, eye: Sequence[float], margin_deg: float):
+    """(F,) bool: the triangles ``faces`` that turn their back on ``eye`` (mm) by more than
+    ``margin_deg`` in every pose of ``x`` ``(P, V, 3)`` mm: the angle between each face's
+    normal and the direction to the eye exceeds 90 + ``margin_deg`` degrees.  The renderer
+    culls back faces, so dropping these changes no pixel in any pose where they still face
+    away; the margin covers poses between the reference ones.  Degenerate triangles are kept."""
+    faces = np.asarray(faces, dtype=np.intp).reshape(-1, 3)
+    away = np.ones(len(faces), dtype=bool)
+    limit = -np.sin(np.radians(margin_deg))
+    for p in np.asarray(x, dtype=np.float64):
+        a, b, c = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
+        n = np.cross(b - a, c - a)
+        d = np.asarray(eye, dtype=np.float64) - (a + b + c) / 3.0
+        scale = np.linalg.norm(n, axis=1) * np.linalg.norm(d, axis=1)
+        cos = np.einsum("ij,ij->i", n, d) / np.maximum(scale, 1e-300)
+        away &= (cos < limit) & (scale > 0)
+    return away
+
+
+def _reduced(name, part, faces, x, materials, landmarks, detail, limits, mm_per_px):
+    """The reduced triangles of one part (cached), less its ``covered`` faces."""
+    covered = getattr(part, "covered", None)
+    if covered is not None:  # always hidden by another part: never drawn
+        faces = faces[~np.asarray(covered, dtype=bool)]
+    rest = x[0]
+    lips = part.lips if getattr(part, "lips", None) is not None else np.zeros(len(rest))
+    attributes = np.hstack([np.sqrt(np.clip(np.asarray(part.colours, dtype=np.float64),
+                                            0.0, 1.0)), np.asarray(lips)[:, None]])  # fmt: skip
+    keep = (mouth_keep(rest, landmarks, detail.mouth_radius_mm) if name == "skin"
+            else np.zeros(len(rest), dtype=bool))  # fmt: skip
+    mats = np.asarray(materials[name])
+    h = hashlib.sha256(json.dumps([ALGORITHM, detail.as_dict(), repr(float(mm_per_px)),
+                                   name]).encode())  # fmt: skip
+    for a in (faces, x, attributes, mats, keep):
+        h.update(str(a.shape).encode() + str(a.dtype).encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    compute = functools.partial(reduce_faces, faces, x, attributes, mats, keep, limits)
+    return _cached(h.hexdigest(), len(rest), compute)
 
 
 def _plane_quadrics(x: np.ndarray, faces: np.ndarray, n: np.ndarray) -> np.ndarray:

@@ -167,7 +167,8 @@ class FaceRenderer:
             2.0 * np.linalg.norm(target) * np.tan(np.radians(self.camera.yfov_deg) / 2) / height
         )
         self._drawn = drawn_faces(self._parts, reference_poses, self._materials,
-                                  landmarks or {}, self.detail, self.mm_per_px)  # fmt: skip
+                                  landmarks or {}, self.detail, self.mm_per_px,
+                                  self.camera.eye)  # fmt: skip
 
         _, self.backend = import_pyrender(backend)
         from OpenGL import GL
