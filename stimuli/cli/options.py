@@ -48,7 +48,8 @@ def render_options(p: argparse.ArgumentParser) -> None:
         default="reduced",
         help="level of detail drawn (stimuli/render/data/detail.toml): reduced (default; "
         "flat, evenly coloured skin away from the mouth drawn with fewer triangles, within "
-        "half a pixel) or full (every triangle)",
+        "half a pixel, and no triangle that always faces away from the camera or lies under "
+        "the haircut) or full (every triangle)",
     )
     g.add_argument(
         "--lighting", default="studio", help="lighting preset: studio or flat (default studio)"
