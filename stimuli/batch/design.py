@@ -29,9 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from stimuli.batch.continua import check_step_keys, read_continuum
-from stimuli.batch.params import PARAMS, SAFE_PART, STEP_KEYS, Bad, Context, params
+from stimuli.batch.params import PARAMS, STEP_KEYS, Context, params
 from stimuli.batch.sources import NONE, chain_of, check_wav, read_chains
 from stimuli.batch.speech import PAIR_KEYS, SpeechReader, is_source, pair_name, where_of
+from stimuli.batch.values import SAFE_PART, Bad
 from stimuli.designs.stimulus import Settings
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from stimuli.designs.stimulus import Settings, render_stimulus
 from stimuli.designs.vcv import Job
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 
 
 def run_jobs(

@@ -14,17 +14,17 @@ accepted by the schema and refused, when used, with "not supported by this versi
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from stimuli.batch.sources import parse_audio, parse_degradation
+from stimuli.batch.values import SAFE_PART, Bad
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 
-SAFE_PART = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")  # a file or folder name
 X264_PRESETS = (
     "ultrafast",
     "superfast",
@@ -36,10 +36,6 @@ X264_PRESETS = (
     "slower",
     "veryslow",
 )
-
-
-class Bad(ValueError):
-    """A value that a parser rejects; the message says what is allowed."""
 
 
 @dataclass(frozen=True)
@@ -194,8 +190,6 @@ def _webm_crf(value, ctx):
 
 
 def _audio(value, ctx):
-    from stimuli.batch.sources import parse_audio
-
     return parse_audio(_string(value), ctx.base_dir)
 
 
@@ -250,8 +244,6 @@ def _visual_timing(value, ctx):
 
 
 def _degradation(value, ctx):
-    from stimuli.batch.sources import parse_degradation
-
     return parse_degradation(_string(value), ctx.degradations)
 
 

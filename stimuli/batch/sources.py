@@ -30,7 +30,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from stimuli.batch.params import SAFE_PART, Bad
+from stimuli.batch.values import SAFE_PART, Bad
 from visemes.datafiles import DataTable
 from visemes.errors import LipstimError
 

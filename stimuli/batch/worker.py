@@ -160,7 +160,7 @@ def _check_inputs(task: Task, worker: dict, state: dict) -> None:
 
 
 def _face(task: Task, worker: dict, state: dict):
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     faces = state.setdefault("faces", {})
     key = (task.settings.face, task.digests["face"])
