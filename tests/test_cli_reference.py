@@ -13,7 +13,7 @@ import pytest
 
 from tests.conftest import ROOT
 
-# The commands issue 8 says users need; the parser may have more (degrade, review).
+# The commands users need; the parser may have more (degrade, review).
 ISSUE_COMMANDS = (
     "say",
     "phonemes",

@@ -1,7 +1,7 @@
 """The built-in parametric face: a deterministic head generated from a face TOML.
 
 In the tradition of Parke's parametric face (Parke 1982), with proportions from Farkas (1994)
-norms (design §7).  The steps, each in its own module:
+norms (Farkas 1994).  The steps, each in its own module:
 
 1. :mod:`~stimuli.face.conformation`: the landmark plan from the anthropometric measures;
 2. :mod:`~stimuli.face.head`: the base head, face, jaw and neck surface on a ray grid;

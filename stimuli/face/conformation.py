@@ -1,7 +1,7 @@
 """Conformation: the anthropometric measures of a face, and the landmark plan derived from them.
 
 The ``[conformation]`` table of a face TOML gives surface measures between landmarks in mm,
-named after Farkas (1994, *Anthropometry of the Head and Face*; design §7 lists the adult norms
+named after Farkas (1994, *Anthropometry of the Head and Face*; the adult norms
 used here, approximate to +-10 %): head width eu-eu, face width zy-zy, mandible width go-go,
 face height n-gn, nose height n-sn, nose width al-al, upper lip height sn-sto, mouth width
 ch-ch, intercanthal en-en and biocular ex-ex widths, interpupillary distance, vermilion
@@ -9,7 +9,7 @@ heights.  Depth offsets (how far each midline landmark stands in front of the na
 conformation's shape knobs (brow ridge, cheekbones, chin, jaw length) are the face's own
 estimates, not norms.
 
-The plan fixes where the landmarks go before any surface is built (design §7, "place the
+The plan fixes where the landmarks go before any surface is built ("place the
 landmarks first"): +y up, the face looks toward +z, the origin midway between the eye centres.
 """
 

@@ -1,6 +1,6 @@
 """Contact constraints on the posed skin: lips vs lips (with bilabial closure) and lips vs teeth.
 
-Issue 3 and design §3.3: the lips never pass through each other or through the teeth, and a
+The lips never pass through each other or through the teeth, and a
 closure target really closes them.  Both are solved as constraints on the positions that the
 muscle model and the jaw produce, in this order (see :meth:`FaceContact.apply`):
 

@@ -1,4 +1,4 @@
-"""Simple ears (part ``ears``): design §7 asks for ears, "even simple ones".
+"""Simple ears (part ``ears``): a head reads as a person only with ears, even simple ones.
 
 Each ear is a closed flattened shell on an oval outline (narrower at the lobule), leaning back
 and standing off the head toward its back edge.  Its lateral face has a raised helix rim, an

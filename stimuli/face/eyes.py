@@ -8,7 +8,7 @@
   The opening is therefore wherever the eyeball shows through, with no hole in the skin.
 * **Eyelids** (part ``eyelids``): a thin shell just outside each eyeball, a lune between the
   upper lid's margin and a line hidden under the brow skin.  At rest its margin covers the top
-  of the iris (design §7: 1-2 mm); the shell is the visible upper lid (tarsal plate) between
+  of the iris (1-2 mm, as in a relaxed gaze); the shell is the visible upper lid (tarsal plate) between
   the margin and the skin's fold.  Closing turns it about the horizontal axis through the
   eyeball centre (:class:`stimuli.muscles.Eyelid`, weight 1 at the margin falling to 0 at the
   hidden edge), so it slides over the eyeball without ever cutting it; the angle that brings

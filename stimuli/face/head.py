@@ -3,7 +3,7 @@
 The head, face, jaw and neck masses are simple solids (a superellipsoid cranium, ellipsoids for
 the midface and the muzzle over the dental arches, capsules along the mandible and a neck)
 joined by a polynomial smooth minimum of their signed distances, so the shape is organic and
-each mass is set by one or two conformation measures (design §7: "a smooth parametric head
+each mass is set by one or two conformation measures ("a smooth parametric head
 surface").  Features (nose, lips, eyes ...) are added on top by :mod:`stimuli.face.features`.
 
 The surface is sampled along rays from a centre at the height of the stomion: row ``j`` is

@@ -6,7 +6,7 @@
 * **Lining.**  From the loop around the opening (right corner, upper contour, left corner,
   lower contour) rings of skin roll inward: the upper lip's inner surface goes back and up in
   front of the upper teeth to above their crowns, the lower lip's back and down in front of
-  the lower teeth (design §7: the lips as their own swept surfaces joined to an inner mouth
+  the lower teeth (the lips as their own swept surfaces joined to an inner mouth
   bag).  The lining is part of the skin mesh, so the lips have a rounded edge and thickness,
   the muscles move it with the lips, and the contact constraints keep it off the teeth.
 * **Cavity** (part ``mouth``): a dark bag from the lining's last ring back to the pharynx,

@@ -1,6 +1,6 @@
 """Skin colours (linear-light albedo per vertex): lips, brows, lid creases, cheeks, nostrils.
 
-Design §7: distinct albedos make a render read as a face.  Everything is painted from the
+Distinct albedos make a render read as a face.  Everything is painted from the
 plan's landmarks on the rest surface, so the paint moves with the skin when it deforms (the
 brows rise with the frontalis).  Colours are the face TOML's ``[colours]``; the sizes and
 strengths of each painted region are its ``[paint]`` table.

@@ -15,7 +15,7 @@ The same code rigs the built-in faces and a researcher's own mesh:
   landmark and its ``semi_axes``, ``protrusion`` and ``depth`` are mm at the reference size.
   ``bilateral = true`` makes ``NAME_l`` and ``NAME_r``.
 * **Jaw.**  A rotation about the line through both condyles; the skin's weights follow the
-  rule of :func:`jaw_weights` (design §3.3: 1 on the chin and lower lip, 0 above the upper
+  rule of :func:`jaw_weights` (docs/muscle-model.md: 1 on the chin and lower lip, 0 above the upper
   lip, smooth in between).
 """
 

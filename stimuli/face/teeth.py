@@ -1,11 +1,11 @@
-"""Teeth: rounded crowns along parabolic arches (design §7), upper fixed, lower on the jaw.
+"""Teeth: rounded crowns along parabolic arches, upper fixed, lower on the jaw.
 
 Each arch is the parabola ``z = z_front - depth * (x / half_width)^2`` in plan.  Each crown is
 a rounded box (a superellipsoid) bent along that parabola, so its labial face lies on it: the
 swept box the contact constraint keeps the lips out of (:class:`stimuli.face.contact.ToothArch`)
 holds every front tooth's labial surface.  The crowns thin toward the incisal edge.  Widths,
 heights and thicknesses per tooth, from the midline back, are data (``[teeth.upper]``,
-``[teeth.lower]``); the central incisors default to 8.5 mm wide and 10 mm long (design §7).
+``[teeth.lower]``); the central incisors default to 8.5 mm wide and 10 mm long (typical adult central incisors).
 """
 
 from __future__ import annotations

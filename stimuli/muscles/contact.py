@@ -1,4 +1,4 @@
-"""Lip contact: a constraint applied to deformed positions (design.md section 3.3).
+"""Lip contact: a constraint applied to deformed positions (docs/muscle-model.md).
 
 Knows only node indices and an axis. ``upper[k]`` and ``lower[k]`` are a pair of facing nodes
 on the upper and lower inner-lip contours, and ``up`` is the local "up" direction. The gap of

@@ -1,4 +1,4 @@
-"""Eyelids, eyeball gaze and pupil dilation (design.md section 3.3). Simple rigid motions.
+"""Eyelids, eyeball gaze and pupil dilation (docs/muscle-model.md). Simple rigid motions.
 
 * :class:`Eyelid`: lid nodes rotate about a horizontal axis through the eyeball centre by a
   weighted angle (the same mechanism as the jaw, :mod:`stimuli.muscles.hinge`): weight 1 on the

@@ -1,4 +1,4 @@
-"""The jaw: a weighted rotation about the mandible (condyle) axis (design.md section 3.3).
+"""The jaw: a weighted rotation about the mandible (condyle) axis (docs/muscle-model.md).
 
 Each node i turns by ``angle_deg * w_i`` about the line through both condyles (weighted by
 scaling the angle, not by blending rotated and rest positions; see

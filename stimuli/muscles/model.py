@@ -1,6 +1,6 @@
 """MuscleModel: a rig of muscles plus a jaw acting on one mesh, frame by frame.
 
-Per frame (design.md section 3.3):
+Per frame (docs/muscle-model.md):
 
 1. muscles. ``mode="summed"`` (default): each muscle's displacement is computed from the REST pose
    and the displacements are added. Both linear methods and the sphincter are linear in the

@@ -1,7 +1,7 @@
 """The linear muscle as coded in the book's SimpleFace program (method ``"parke-waters-1996"``).
 
 Reference: F. I. Parke and K. Waters, *Computer Facial Animation*, A K Peters, 1996, appendix
-("SimpleFace"); restated in lipstim's design reference (design.md section 3.1). Offered for users
+("SimpleFace"); restated in docs/muscle-model.md. Offered for users
 who know the book code; it is never the default.
 
 For a node p (mm), with D = |p - V1| and mu the angle between (V2 - V1) and (p - V1), nodes with

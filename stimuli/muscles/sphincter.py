@@ -1,7 +1,7 @@
 """The elliptical sphincter muscle (orbicularis oris / oculi), after Waters (1987).
 
 Reference: K. Waters, "A Muscle Model for Animating Three-Dimensional Facial Expression",
-SIGGRAPH '87 (sphincter muscles, Figs. 8 and 9); restated in design.md section 3.2.
+SIGGRAPH '87 (sphincter muscles, Figs. 8 and 9); restated in docs/muscle-model.md.
 
 For a node with local offset (x, y, z) = axes @ (p - C) (mm):
 

@@ -2,7 +2,7 @@
 
 Reference: K. Waters, "A Muscle Model for Animating Three-Dimensional Facial Expression",
 Computer Graphics (Proc. SIGGRAPH '87) 21(4):17-24, 1987. The equations below are the ones in
-lipstim's design reference (docs: design.md section 3.1), which restates the paper's.
+docs/muscle-model.md, which restates the paper's equations and says where they were interpreted.
 
 For a node p (mm), with V1 the bony attachment, V2 the insertion, D = |p - V1| and mu the angle
 between (V2 - V1) and (p - V1):

@@ -1,4 +1,4 @@
-"""Hand-computed jaw rotations (design.md section 3.3)."""
+"""Hand-computed jaw rotations (docs/muscle-model.md)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Hand-computed values for the linear muscle, both methods (design.md section 3.1).
+"""Hand-computed values for the linear muscle, both methods (docs/muscle-model.md).
 
 Rig used throughout unless stated: V1 = (0, 0, 0), V2 = (10, 0, 0) (the axis is +x),
 Omega = 35 deg, Rs = 7 mm, Rf = 14 mm, K = 0.75, E = 1 (the paper's Figure 6 constants).

@@ -1,4 +1,4 @@
-"""MuscleModel: summed vs sequential, the mobility clamp, jaw, rigid parts (design.md 3.3)."""
+"""MuscleModel: summed vs sequential, the mobility clamp, jaw, rigid parts (docs/muscle-model.md)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Hand-computed values for the sphincter muscle (design.md section 3.2).
+"""Hand-computed values for the sphincter muscle (docs/muscle-model.md).
 
 Rig unless stated: C = 0, (Lx, Ly) = (20, 10) mm, T = 0.5, E = 1, P = 3 mm, world axes.
 """
