@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stimuli.face.face import load_face  # noqa: E402
+from stimuli.face.loader import load_face  # noqa: E402
 
 
 def main() -> None:

@@ -66,7 +66,7 @@ def main() -> None:
     from stimuli.designs.stimulus import reference_poses
     from stimuli.encode.colour import output
     from stimuli.encode.ffmpeg import VideoWriter
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table
     from stimuli.render.baselines import FloorRenderer, NaiveRenderer
     from stimuli.render.renderer import FaceRenderer

@@ -57,7 +57,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from stimuli.designs.stimulus import Settings, render_stimulus
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     size = tuple(int(v) for v in args.size.split("x"))
     faces = {name: load_face(name) for name in args.faces.split(",")}

@@ -15,7 +15,7 @@ from pathlib import Path
 from coarticulation import cohen_massaro1993, waters_parke
 from coarticulation.context import parse_context
 from coarticulation.rules import RuleSet, load_rules
-from coarticulation.timebase import frame_count, frame_times, parse_fps
+from coarticulation.timebase import DEFAULT_FPS, frame_count, frame_times, parse_fps
 from coarticulation.tracks import Tracks
 from visemes.errors import LipstimError
 from visemes.segments import SILENCE, Segment
@@ -34,7 +34,7 @@ def methods() -> dict[str, tuple[Callable, tuple[str, ...]]]:
 
 def make_tracks(
     segments: list[Segment],
-    fps: str | Fraction = "30",
+    fps: str | Fraction = DEFAULT_FPS,
     method: str = DEFAULT_METHOD,
     targets: TargetTable | None = None,
     rules: str | Path | RuleSet = "rules",

@@ -9,6 +9,7 @@ import numpy as np
 
 from visemes.errors import LipstimError
 
+DEFAULT_FPS = "30"  # the frame rate of every command and stimulus unless one is given
 COMMON_RATES = ("24", "25", "30000/1001", "30", "50", "60000/1001", "60")
 
 

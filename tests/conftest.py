@@ -102,7 +102,7 @@ def decode_luma(path) -> list:
 @pytest.fixture(scope="session")
 def face():
     """The default face (the MakeHuman talker)."""
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     return load_face()
 
@@ -110,7 +110,7 @@ def face():
 @pytest.fixture(scope="session")
 def generated_face():
     """The generated face ``default`` (for tests of the parametric generator itself)."""
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     return load_face("default")
 

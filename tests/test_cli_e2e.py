@@ -142,7 +142,7 @@ def _model_closure_frames(video, inside: int) -> tuple[int, int]:
     alone (not from the renderer or the sidecar), has the inner lips shut (<= 0.5 mm):
     (first, one past the last)."""
     from coarticulation.tracks import Tracks
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     tracks = Tracks.from_csv(video.with_suffix(".tracks.csv"))
     face = load_face()

@@ -102,7 +102,7 @@ def fake_render(calls):
 def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
     calls = []
     monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
-    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
     tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=2)
     paths = vcv_set.render_vcv_set(tokens, Settings())
     assert calls == [("a/b/a", "a-b-a_r1.mp4", 1.0)]  # rendered once
@@ -129,7 +129,7 @@ def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
 def test_jittered_repetitions_render_at_their_recorded_rates(tmp_path, monkeypatch):
     calls = []
     monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
-    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
     tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=3, jitter_seed=4)
     paths = vcv_set.render_vcv_set(tokens, Settings(rate=1.2))
     assert len(calls) == 3
@@ -150,7 +150,7 @@ def _stamp(folder):
 def _resume_run(tmp_path, monkeypatch, settings, **kw):
     calls, kept = [], []
     monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
-    monkeypatch.setattr("stimuli.face.face.load_face", lambda name: None)
+    monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
     tokens = vcv_set.plan_vcv_set("b,d", "a", tmp_path, repetitions=2)
     vcv_set.render_vcv_set(tokens, settings, on_skip=kept.append, **kw)
     return [c[1] for c in calls], kept

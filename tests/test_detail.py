@@ -176,7 +176,7 @@ import json
 import numpy as np
 from stimuli.designs.stimulus import reference_poses
 from stimuli.encode.colour import output
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.render.renderer import FaceRenderer
 from stimuli.render.scene import frame_camera, load_view
 face = load_face("default")  # the generated face: its dense mesh and framing
@@ -270,7 +270,7 @@ import numpy as np
 from stimuli.designs.stimulus import reference_poses
 from stimuli.encode.colour import output
 from stimuli.face.expressions import expression_values
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.face.params import load_face_table
 from stimuli.render.detail import load_detail
 from stimuli.render.renderer import FaceRenderer

@@ -11,7 +11,7 @@ import pytest
 
 import stimuli.face
 from stimuli.face.builtin import build_head
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.face.params import list_presets, load_face_table
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
@@ -42,7 +42,7 @@ def test_presets_are_listed_and_build_fast():
 
     t = time.perf_counter()
     assemble("adult_male")  # not cached
-    # Issue 4: the full build stays under 1 s (2 s here: the test machine is shared).
+    # The full build stays under 1 s (2 s here: the test machine is shared).
     assert time.perf_counter() - t < 2.0
 
 
@@ -185,7 +185,7 @@ def test_landmarks_are_where_the_plan_puts_them(generated_face):
         "condyle_l", "condyle_r", "eye_centre_l", "eye_centre_r", "nose_tip", "chin",
     ):  # fmt: skip
         assert np.asarray(lm[key]).shape == (3,), key
-    # Design §7: the upper incisors show 1-3 mm below the upper lip at rest; the condyles sit
+    # The upper incisors show 1-3 mm below the upper lip at rest; the condyles sit
     # in front of the ears at about the tragus' height; the nose tip is the most forward.
     show = lm["upper_lip_inner"][1] - lm["upper_incisor_edge"][1]
     assert 1.0 <= show <= 3.0

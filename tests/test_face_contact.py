@@ -1,4 +1,4 @@
-"""Contact on the posed face (issue 3): lips never pass through each other or the teeth, and
+"""Contact on the posed face: lips never pass through each other or the teeth, and
 ``lip_closure`` = 1 really closes them.  Everything is measured on ``Face.pose`` output; the
 "inside the teeth" check is an independent ray-casting test against the teeth's own meshes.
 """
@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import stimuli.face
 from stimuli.face.contact import ToothArch
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from visemes.errors import LipstimError
 
 DEFAULT_TOML = Path(stimuli.face.__file__).parent / "data" / "default.toml"
@@ -96,7 +96,7 @@ def buck_face(tmp_path_factory):
 def test_closure_closes_the_lips(face, jaw, oo, ris):
     values = {"jaw_deg": jaw, "orbicularis_oris": oo, "risorius_l": ris, "risorius_r": ris}
     skin = face.pose({**values, "lip_closure": 1.0})["skin"]
-    assert 0.0 <= face.lip_aperture(skin) <= 0.5  # design §3.3: measured gap <= 0.5 mm
+    assert 0.0 <= face.lip_aperture(skin) <= 0.5  # closure: measured gap <= 0.5 mm
     gaps = pair_gaps(face, skin)
     assert gaps.min() >= 0.0 and gaps.max() <= 0.5  # along the whole contour, not only mid
 

@@ -1,4 +1,4 @@
-"""No self-intersections in the lip and mouth region (issue 4): at rest, with the jaw at 25
+"""No self-intersections in the lip and mouth region: at rest, with the jaw at 25
 degrees, with the lips fully closed, over a jaw sweep and in the speech poses; and the mesh
 checks themselves on cases worked by hand."""
 
@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stimuli.face.face import load_face
 from stimuli.face.geometry import (
     boundary_loops,
     combine,
@@ -16,6 +15,7 @@ from stimuli.face.geometry import (
     min_point_triangle_distance,
     point_triangle_distance,
 )
+from stimuli.face.loader import load_face
 
 PRESETS = ("default", "adult_female", "adult_male", "child")
 MOUTH_PARTS = ("skin", "mouth", "teeth_upper", "teeth_lower", "tongue")

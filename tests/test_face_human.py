@@ -14,8 +14,9 @@ import pytest
 from test_face_render import detect, flat, project, renders
 
 from stimuli.face import measures as M
-from stimuli.face.face import DEFAULT_FACE, load_face
+from stimuli.face.face import DEFAULT_FACE
 from stimuli.face.geometry import boundary_loops, intersecting_pairs
+from stimuli.face.loader import load_face
 from stimuli.face.makehuman import asset, head, obj, target
 from stimuli.face.subdivide import catmull_clark
 from visemes.errors import LipstimError

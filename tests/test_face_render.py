@@ -1,4 +1,4 @@
-"""The rendered faces read as faces (issue 4): OpenCV's Haar face detectors find them, the eyes
+"""The rendered faces read as faces: OpenCV's Haar face detectors find them, the eyes
 have highlights, and skin, lips, teeth, tongue and eyes have distinct colours on screen.
 
 Renders are 640x480 (the detectors' check) through the project's renderer in this process.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 
 cv2 = pytest.importorskip("cv2")
 pytestmark = pytest.mark.render

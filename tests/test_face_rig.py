@@ -1,4 +1,4 @@
-"""A researcher's own mesh (issue 4): a built-in face exported to PLY, and a trimesh sphere with
+"""A researcher's own mesh: a built-in face exported to PLY, and a trimesh sphere with
 a mouth cut in it, each round-trip through ``rig`` and ``check-rig``, pose and render; check-rig
 says what is wrong with broken rigs; expressions drive any rigged face, alone and with speech.
 """
@@ -16,8 +16,8 @@ from conftest import run_lipstim
 from stimuli.face.checkrig import check_rig
 from stimuli.face.export import export_landmarks, export_mesh
 from stimuli.face.expressions import combine, expression_values, names
-from stimuli.face.face import load_face
-from stimuli.face.usermesh import make_rig
+from stimuli.face.loader import load_face
+from stimuli.face.rigfile import make_rig
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Speech on every preset (issue 4): /M/ closes the lips, /AA/ opens them, /F/ brings the lower
+"""Speech on every preset: /M/ closes the lips, /AA/ opens them, /F/ brings the lower
 lip to the upper incisors, /TH/ puts the tongue tip between the incisors, /T/ raises it to the
 ridge, /K/ raises and backs the tongue body; the eyelids close over the eyes.  Everything is
 measured on the posed meshes.
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stimuli.face.face import load_face
 from stimuli.face.geometry import point_triangle_distance
+from stimuli.face.loader import load_face
 from stimuli.muscles.hinge import rotate_about_axis
 from visemes.targets import load_targets
 
@@ -162,7 +162,7 @@ def test_eyelids_close_over_the_eyes(face):
 
 
 def test_upper_lid_covers_one_to_two_mm_of_the_iris(face):
-    # Design §7: the upper lid covers the top 1-2 mm of the iris at rest.  Measured along the
+    # The upper lid covers the top 1-2 mm of the iris at rest.  Measured along the
     # pupil's vertical: the iris top is the highest iris-coloured eyeball vertex there.
     eyes = face.eyes
     iris_col = face.parts["eyes"].colours

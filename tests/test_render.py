@@ -18,7 +18,7 @@ PROBE = r"""
 import json, sys
 import numpy as np
 from stimuli.encode.colour import output
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.face.mesh import Part
 from stimuli.render.renderer import FaceRenderer
 backend = BACKEND

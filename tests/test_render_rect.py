@@ -87,7 +87,7 @@ import hashlib, json
 import numpy as np
 import stimuli.render.renderer as R
 from stimuli.encode.colour import output
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.render.outputs import LINEAR_FLOAT
 from visemes.datafiles import load_table
 out = {}
@@ -134,7 +134,7 @@ HELD = r"""
 import json
 import numpy as np
 from stimuli.encode.colour import output
-from stimuli.face.face import load_face
+from stimuli.face.loader import load_face
 from stimuli.render.renderer import FaceRenderer
 from visemes.datafiles import load_table
 face = load_face("default")  # the generated face: its dense mesh and framing

@@ -59,7 +59,7 @@ def test_preset_errors_name_the_file_and_key(tmp_path):
         load_background("red")
     bad.write_text('[views.x]\nyfov_deg = 20\nregion = ["nose_tip", "navel"]\n')
     with pytest.raises(LipstimError, match="unknown landmark 'navel'; valid: .*, chin, .*nose_tip"):
-        from stimuli.face.face import load_face
+        from stimuli.face.loader import load_face
 
         f = load_face()
         frame_camera(load_view("x", bad), f.parts, f.landmarks, 1.0)

@@ -117,7 +117,7 @@ def test_the_set_passes_the_articulatory_rules(vcv):
 def test_measures_equal_the_face_measured_independently(vcv):
     from coarticulation.tracks import Tracks
     from stimuli.face import measures as m
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     face = load_face()
     sidecar = json.loads((vcv / "afa.json").read_text())
@@ -208,7 +208,7 @@ def _half_jaw(face):
 def test_a_rig_that_cannot_follow_the_jaw_fails_jaw_follows_tracks(vcv):
     from coarticulation.tracks import Tracks
     from stimuli.designs.validate import validate_stimulus
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     record = validate_stimulus(vcv / "afa.json", face=_half_jaw(load_face()))
     jaw = check(record, "jaw_follows_tracks")
@@ -222,7 +222,7 @@ def test_a_rig_that_cannot_follow_the_jaw_fails_jaw_follows_tracks(vcv):
 
 def test_continuum_steps_downgrade_segment_rules_but_not_the_rig_check(broken, tmp_path):
     from stimuli.designs.validate import validate_stimulus
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     folder, _ = broken
     for suffix in TOKEN_SUFFIXES:

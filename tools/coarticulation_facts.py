@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from coarticulation.blending import make_tracks, methods  # noqa: E402
 from stimuli.face import measures as m  # noqa: E402
-from stimuli.face.face import load_face  # noqa: E402
+from stimuli.face.loader import load_face  # noqa: E402
 from visemes.parse import segments_from_input  # noqa: E402
 
 

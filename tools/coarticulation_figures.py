@@ -53,7 +53,7 @@ def tracks_figure(method: str, out: Path) -> None:
 
 
 def measured_figure(out: Path) -> None:
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
     from stimuli.face.measures import measure_tracks
 
     face = load_face()

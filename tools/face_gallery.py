@@ -28,7 +28,7 @@ def main() -> None:
 
     from stimuli.encode.colour import output
     from stimuli.face.expressions import EMOTIONS, expression_values
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table
     from stimuli.render.renderer import FaceRenderer
     from visemes.targets import load_targets

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from coarticulation.blending import DEFAULT_METHOD
 from stimuli.cli.options import audio_options, progress, render_options, settings
 from visemes.errors import LipstimError
 
@@ -80,8 +81,9 @@ def add_parsers(sub, common) -> dict:
     )
     p.add_argument(
         "--method",
-        default="waters-parke",
-        help="blending method of the endpoint tokens: waters-parke (default) or cohen-massaro-1993",
+        default=DEFAULT_METHOD,
+        help="blending method of the endpoint tokens: waters-parke or cohen-massaro-1993 "
+        f"(default {DEFAULT_METHOD})",
     )
     p.add_argument(
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
@@ -161,7 +163,7 @@ def _render(args) -> int:
     from stimuli.designs.stimulus import render_stimulus
     from stimuli.designs.tracks_file import phonemes_from, read_tracks_file, with_phonemes
     from stimuli.encode.files import sha256, write_atomic
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     if args.output.suffix.lower() != ".mp4":
         raise LipstimError(f"output '{args.output}' must end in .mp4")

@@ -110,7 +110,7 @@ def _face(args) -> int:
         return 0
     import numpy as np
 
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     face = load_face(args.name)
     if args.export:
@@ -139,7 +139,7 @@ def _face(args) -> int:
 
 
 def _rig(args) -> int:
-    from stimuli.face.usermesh import make_rig
+    from stimuli.face.rigfile import make_rig
 
     doc = make_rig(args.mesh, args.landmarks, args.output, recipe=args.recipe)
     if not args.quiet:
@@ -177,7 +177,7 @@ def _still(args) -> int:
     from stimuli.encode import colour
     from stimuli.encode.frames import write_png
     from stimuli.face.expressions import combine, expression_values
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table
     from stimuli.render.renderer import FaceRenderer
 

@@ -7,6 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from coarticulation.timebase import DEFAULT_FPS
+
 
 def size_arg(text: str) -> tuple[int, int]:
     try:
@@ -19,7 +21,9 @@ def size_arg(text: str) -> tuple[int, int]:
 def render_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("rendering")
     g.add_argument(
-        "--fps", default="30", help="frame rate, exact: 25, 30, 30000/1001, 50, 60 (default 30)"
+        "--fps",
+        default=DEFAULT_FPS,
+        help=f"frame rate, exact: 25, 30, 30000/1001, 50, 60 (default {DEFAULT_FPS})",
     )
     g.add_argument(
         "--size", type=size_arg, default=(640, 480), help="WIDTHxHEIGHT, even (default 640x480)"

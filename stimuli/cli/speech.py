@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+from coarticulation.blending import DEFAULT_METHOD
+from coarticulation.timebase import DEFAULT_FPS
 from stimuli.cli.options import audio_options, progress, render_options, settings
 from visemes.errors import LipstimError
 
@@ -181,11 +183,15 @@ def add_parsers(sub, common) -> dict:
     p.add_argument("--textgrid", type=Path, help="also write a Praat TextGrid (phones, events)")
     p.add_argument(
         "--method",
-        default="waters-parke",
-        help="blending method: waters-parke (default) or cohen-massaro-1993",
+        default=DEFAULT_METHOD,
+        help=f"blending method: waters-parke or cohen-massaro-1993 (default {DEFAULT_METHOD})",
     )
     p.add_argument("--rules", default="rules", help="context rule table, by name or path (.toml)")
-    p.add_argument("--fps", default="30", help="frame rate, exact: 25, 30, 30000/1001 (default 30)")
+    p.add_argument(
+        "--fps",
+        default=DEFAULT_FPS,
+        help=f"frame rate, exact: 25, 30, 30000/1001 (default {DEFAULT_FPS})",
+    )
     p.add_argument(
         "--rate", type=float, default=1.0, help="speaking rate factor, 0.25..4 (default 1.0)"
     )
@@ -396,7 +402,7 @@ def _tracks(args) -> int:
     written = [args.output]
     write_atomic(args.output, tracks.to_csv() if suffix == ".csv" else tracks.to_json() + "\n")
     if args.measures is not None:
-        from stimuli.face.face import load_face
+        from stimuli.face.loader import load_face
         from stimuli.face.measures import measure_tracks, measures_csv
 
         write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face())))

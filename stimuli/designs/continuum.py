@@ -268,7 +268,7 @@ def plan_continuum(
     tr_b = token_tracks(token_text(ctx, b), s.fps, s.method, s.rate) if b is not None else None
     pair = Pair(tr_a, tr_b) if tr_b is not None else None
     if face is None and spacing != "linear":
-        from stimuli.face.face import load_face
+        from stimuli.face.loader import load_face
 
         face = load_face(s.face)
     axes = []
@@ -470,7 +470,7 @@ def render_continuum(
     kept as it is (``on_skip(name)`` is called); ``force`` renders every step again."""
     from stimuli.designs.resume import face_record, finished
     from stimuli.designs.sidecar import software_versions
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     s = plan.settings
     face = load_face(s.face)

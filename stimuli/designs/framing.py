@@ -101,7 +101,7 @@ def framing_for(face, view_name: str, size: tuple[int, int]) -> Framing:
 
 def framing_from_sidecar(sidecar: dict) -> Framing:
     """The framing of a rendered stimulus, from its sidecar (face name, view and size)."""
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     try:
         render = sidecar["render"]

@@ -366,7 +366,7 @@ def render_mcgurk(
     as it is (``on_skip(name)`` is called); ``force`` renders every pair again."""
     from stimuli.designs.resume import face_record, finished, resume_record
     from stimuli.designs.sidecar import software_versions, update_sidecar
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     if prepared is None:
         prepared = prepare_mcgurk(pairs, settings, source, visual_timing)

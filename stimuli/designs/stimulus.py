@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from coarticulation import blinks as blink_model
-from coarticulation.blending import make_tracks
+from coarticulation.blending import DEFAULT_METHOD, make_tracks
 from coarticulation.events import events_of
-from coarticulation.timebase import fps_string, parse_fps
+from coarticulation.timebase import DEFAULT_FPS, fps_string, parse_fps
 from coarticulation.tracks import Tracks
 from stimuli.designs.luminance import Equalisation, solve_exposure
 from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, write_sidecar
@@ -44,7 +44,8 @@ from stimuli.encode.background import Background
 from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
-from stimuli.face.face import DEFAULT_FACE, Face, load_face
+from stimuli.face.face import DEFAULT_FACE, Face
+from stimuli.face.loader import load_face
 from stimuli.render.detail import load_detail, reference_pose_values
 from stimuli.render.outputs import RenderedFrame
 from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
@@ -73,11 +74,11 @@ class Settings:
     blink table by name or path (:mod:`coarticulation.blinks`).
     """
 
-    fps: str = "30"
+    fps: str = DEFAULT_FPS
     size: tuple[int, int] = (640, 480)
     view: str = "front"
     face: str = DEFAULT_FACE
-    method: str = "waters-parke"
+    method: str = DEFAULT_METHOD
     rate: float = 1.0
     crf: int = 18
     preset: str = X264_PRESET

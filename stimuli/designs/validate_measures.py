@@ -93,7 +93,7 @@ def measure_stimulus(sidecar: dict, folder: Path, face=None) -> StimulusMeasures
     loaded, the tracks file is missing or unreadable, or its rows are not the frame count.
     """
     from coarticulation.tracks import Tracks
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     ref = face_reference(sidecar)
     if face is None:

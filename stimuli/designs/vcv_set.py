@@ -199,7 +199,7 @@ def render_vcv_set(
     Resuming: a token whose sidecar holds the same render key (:func:`token_key`) and whose
     files all match their checksums is kept as it is (not rendered, not rewritten;
     ``on_skip(name)`` is called); ``force`` renders every token again."""
-    from stimuli.face.face import load_face
+    from stimuli.face.loader import load_face
 
     tokens = [
         replace(t, copy_of=None) if t.copy_of is not None and settings.frames else t for t in tokens

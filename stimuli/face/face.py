@@ -1,8 +1,8 @@
 """A rigged face: its parts, landmarks and muscle rig, posed from track values.
 
-``load_face(name_or_path)`` builds a built-in face from its TOML (``stimuli/face/data``, or a
-face TOML by path) or a researcher's mesh from its rig file (:mod:`stimuli.face.usermesh`).
-``Face.pose(values)`` applies, per frame:
+:func:`stimuli.face.loader.load_face` builds one: a built-in face from its TOML
+(``stimuli/face/data``, or a face TOML by path) or a researcher's mesh from its rig file
+(:mod:`stimuli.face.usermesh`).  ``Face.pose(values)`` applies, per frame:
 
 1. the Waters (1987) muscle model and the jaw rotation to the skin;
 2. the contact constraints (:mod:`stimuli.face.contact`): lips vs lips with ``lip_closure``,
@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
@@ -193,17 +191,4 @@ class Face:
         return float(np.linalg.norm(left - right))
 
 
-def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
-    """Build a face: a built-in by name (default :data:`DEFAULT_FACE`), a face TOML by path,
-    or a rig TOML by path."""
-    return _load(str(name_or_path))
-
-
-@lru_cache(maxsize=6)
-def _load(name_or_path: str) -> Face:
-    from stimuli.face.assemble import assemble
-
-    return assemble(name_or_path)
-
-
-__all__ = ["DEFAULT_FACE", "Face", "PART_NAMES", "ContactParams", "ToothArch", "load_face"]
+__all__ = ["DEFAULT_FACE", "Face", "PART_NAMES", "ContactParams", "ToothArch"]

@@ -11,9 +11,10 @@
   best on the recipe face's (Kabsch; +y up, the face looking toward +z), and the eye centres'
   midpoint goes where lipstim's faces have it (``eye_depth`` mm in front of the head's centre
   plane), so the views frame the face.  The 4x4 transform is recorded in the rig.
-* **Rig** (:func:`make_rig`): the normalised landmarks, every derived landmark, and the
-  recipe's tables (a built-in face's: muscles by standard name, jaw, lids, teeth, tongue,
-  mouth, contact, colours, materials), written as one TOML that can be edited by hand.
+* **Rig** (:func:`stimuli.face.rigfile.make_rig`): the normalised landmarks, every derived
+  landmark, and the recipe's tables (a built-in face's: muscles by standard name, jaw, lids,
+  teeth, tongue, mouth, contact, colours, materials), written as one TOML that can be edited
+  by hand.
 * **Face** (:func:`build_user_face`): the mesh must have an opening between the lips (a
   boundary loop near the lip landmarks).  lipstim adds the lips' lining, the cavity, teeth on
   arches at the incisor landmarks, a tongue, eyeballs and eyelid shells at the eye centres.
@@ -243,85 +244,6 @@ def find_opening(vertices: np.ndarray, faces: np.ndarray, landmarks: dict) -> Op
     return Opening(loop, side, up, lo)
 
 
-# --- rig ----------------------------------------------------------------------------------
-
-
-def _toml_value(v):
-    if isinstance(v, np.ndarray):
-        return (
-            [round(float(x), 5) for x in v.ravel()]
-            if v.ndim == 1
-            else [[round(float(x), 6) for x in row] for row in v]
-        )
-    if isinstance(v, dict):
-        return {k: _toml_value(x) for k, x in v.items()}
-    return v
-
-
-def make_rig(
-    mesh_path: str | Path, landmarks_path: str | Path, out_path: str | Path, recipe: str = "default"
-) -> dict:
-    """Write a rig TOML for a mesh from its landmarks file (see module docstring)."""
-    import tomli_w
-
-    from stimuli.face.params import Reader, load_face_table
-    from stimuli.face.rig import derive_landmarks, face_scale
-
-    mesh_path, out_path = Path(mesh_path), Path(out_path)
-    vertices, faces, _ = load_mesh(mesh_path)
-    points, units = read_landmarks(landmarks_path)
-    from stimuli.face.face import load_face
-
-    base = load_face_table(recipe)
-    eye_depth = float(base.data["rig"].get("eye_depth", 66.0))
-    transform = face_frame(points, UNITS[units], load_face(recipe).landmarks)
-    lm = {k: apply(transform, v)[0] for k, v in points.items()}
-    reader = Reader(base)
-    scale = face_scale(lm, reader["rig"].f("reference_ipd", 40, 90))
-    lm = derive_landmarks(lm, reader["rig_landmarks"], scale)
-    verts = apply(transform, vertices)
-    find_opening(verts, faces, lm)  # fails early, with advice, if there is no mouth opening
-    try:
-        mesh_ref = str(mesh_path.resolve().relative_to(out_path.resolve().parent))
-    except ValueError:
-        mesh_ref = str(mesh_path.resolve())
-    doc = {
-        "meta": {
-            "kind": "lipstim-rig",
-            "name": mesh_path.stem,
-            "description": f"{mesh_path.name}, rigged by lipstim rig from {Path(landmarks_path).name} (recipe: {recipe})",
-        },
-        "mesh": {
-            "path": mesh_ref,
-            "units": units,
-            "scale_to_mm": UNITS[units],
-            "transform": _toml_value(transform),
-            "eye_depth": eye_depth,
-        },
-        "landmarks": {
-            k: _toml_value(np.asarray(v)) for k, v in sorted(lm.items()) if not k.endswith("_index")
-        },
-    }
-    for key in RECIPE_TABLES:
-        doc[key] = base.data[key]
-    # The user's face has no painted brows or generated conformation: eyes need the canthi.
-    ipd = float(np.linalg.norm(lm["eye_centre_l"] - lm["eye_centre_r"]))
-    conf = base.data["conformation"]
-    doc["eyes"] = dict(doc["eyes"])
-    doc["eyes"]["radius"] = conf["eyeball_diameter"] / 2
-    doc["eyes"]["medial_canthus_u"] = round(
-        (conf["intercanthal_width"] - conf["interpupillary"]) / 2 * ipd / conf["interpupillary"], 4
-    )
-    doc["eyes"]["lateral_canthus_u"] = round(
-        (conf["biocular_width"] - conf["interpupillary"]) / 2 * ipd / conf["interpupillary"], 4
-    )
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_path.with_name(f".{out_path.name}.partial")
-    tmp.write_bytes(tomli_w.dumps(doc).encode())
-    tmp.replace(out_path)
-    return doc
-
-
 @dataclass(frozen=True)
 class _EyePlan:
     eye_radius: float
@@ -367,9 +289,8 @@ def rig_mesh(reader, skin, faces, lm, file_colours, name_default: str):
     finishes the rig from the table's recipe tables (``reader``).
     """
     from stimuli.face import eyes, lips, teeth, tongue
-    from stimuli.face.assemble import finish
     from stimuli.face.builtin import _material
-    from stimuli.face.face import Face
+    from stimuli.face.finish import finish
     from stimuli.face.mesh import Part
     from stimuli.face.rig import jaw_weights
 
@@ -513,4 +434,4 @@ def rig_mesh(reader, skin, faces, lm, file_colours, name_default: str):
     }
     reader.used.add("rig_landmarks")
     table.data.setdefault("rig_landmarks", {})
-    return finish(Face, reader, parts, lm, info, name_default=name_default)
+    return finish(reader, parts, lm, info, name_default=name_default)

@@ -12,6 +12,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from visemes.errors import LipstimError
+
 __all__ = [
     "MuscleError",
     "check_activation",
@@ -23,8 +25,9 @@ __all__ = [
 ]
 
 
-class MuscleError(ValueError):
-    """A muscle, jaw, lid or model constant (or a per-frame input) is out of range."""
+class MuscleError(LipstimError, ValueError):
+    """A muscle, jaw, lid or model constant (or a per-frame input) is out of range: a
+    :class:`~visemes.errors.LipstimError` (one line, no traceback), and a ``ValueError``."""
 
 
 def _fmt(value: object) -> str:
