@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from coarticulation.blending import DEFAULT_METHOD
 from stimuli.cli.options import audio_options, progress, render_options, settings
 from visemes.errors import LipstimError
 
@@ -80,12 +79,6 @@ def add_parsers(sub, common) -> dict:
         help="also sweep a channel or dimension over the consonant (repeatable, 2 axes at most)",
     )
     p.add_argument(
-        "--method",
-        default=DEFAULT_METHOD,
-        help="blending method of the endpoint tokens: waters-parke or cohen-massaro-1993 "
-        f"(default {DEFAULT_METHOD})",
-    )
-    p.add_argument(
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
@@ -115,7 +108,7 @@ def add_parsers(sub, common) -> dict:
         help="the phonemes for the sidecar and TextGrid: an input (a/b/a), a TextGrid, a "
         "segment list or a stimulus sidecar (.json); default: the JSON's own, none for a CSV",
     )
-    render_options(p)
+    render_options(p, method=False)  # the tracks are given
     audio_options(p)
     p.set_defaults(fps=None)
     for action in p._actions:
@@ -131,7 +124,6 @@ def _continuum(args) -> int:
     if args.lists < 0:
         raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
     s = settings(args)
-    s.method = args.method
     plan = plan_continuum(
         args.first,
         args.second,
@@ -167,7 +159,7 @@ def _render(args) -> int:
 
     if args.output.suffix.lower() != ".mp4":
         raise LipstimError(f"output '{args.output}' must end in .mp4")
-    face = load_face()
+    face = load_face(args.face)
     tracks = read_tracks_file(args.tracks, fps=args.fps, face=face)
     origin = "the tracks file" if tracks.segments else None
     if args.phonemes is not None:

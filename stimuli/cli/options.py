@@ -7,7 +7,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from coarticulation.blending import DEFAULT_METHOD
 from coarticulation.timebase import DEFAULT_FPS
+from stimuli.face.face import DEFAULT_FACE
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -18,8 +20,33 @@ def size_arg(text: str) -> tuple[int, int]:
     return w, h
 
 
-def render_options(p: argparse.ArgumentParser) -> None:
+def face_option(p) -> None:
+    """``--face``: the talker, for every command that renders or measures a face."""
+    p.add_argument(
+        "--face",
+        default=DEFAULT_FACE,
+        help="the talker: a built-in face (lipstim face --list), or a face or rig TOML "
+        f"(default {DEFAULT_FACE})",
+    )
+
+
+def method_option(p) -> None:
+    """``--method``: the coarticulation (blending) method that makes the tracks."""
+    p.add_argument(
+        "--method",
+        default=DEFAULT_METHOD,
+        help=f"blending method: waters-parke or cohen-massaro-1993 (default {DEFAULT_METHOD})",
+    )
+
+
+def render_options(p: argparse.ArgumentParser, method: bool = True) -> None:
+    """The rendering options every command that renders speech shares (``method``: and
+    ``--method``, for the commands that make their own tracks); their defaults are
+    :class:`~stimuli.designs.stimulus.Settings`' (tested)."""
     g = p.add_argument_group("rendering")
+    face_option(g)
+    if method:
+        method_option(g)
     g.add_argument(
         "--fps",
         default=DEFAULT_FPS,
@@ -213,6 +240,8 @@ def settings(args):
         audio["audio"] = args.audio
 
     s = Settings(
+        face=args.face,
+        method=getattr(args, "method", DEFAULT_METHOD),
         fps=args.fps,
         size=args.size,
         view=args.view,

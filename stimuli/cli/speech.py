@@ -8,9 +8,15 @@ import json
 import sys
 from pathlib import Path
 
-from coarticulation.blending import DEFAULT_METHOD
 from coarticulation.timebase import DEFAULT_FPS
-from stimuli.cli.options import audio_options, progress, render_options, settings
+from stimuli.cli.options import (
+    audio_options,
+    face_option,
+    method_option,
+    progress,
+    render_options,
+    settings,
+)
 from visemes.errors import LipstimError
 
 
@@ -176,16 +182,13 @@ def add_parsers(sub, common) -> dict:
     p.add_argument(
         "--measures",
         type=Path,
-        help="also pose the default face per frame and write its measures (CSV): time, "
+        help="also pose the face (--face) per frame and write its measures (CSV): time, "
         "phoneme, lip_aperture_mm, lip_width_mm, lip_protrusion_mm, jaw_deg, incisor_gap_mm",
     )
     p.add_argument("--plot", type=Path, help="also write a PNG of the tracks over the phonemes")
     p.add_argument("--textgrid", type=Path, help="also write a Praat TextGrid (phones, events)")
-    p.add_argument(
-        "--method",
-        default=DEFAULT_METHOD,
-        help=f"blending method: waters-parke or cohen-massaro-1993 (default {DEFAULT_METHOD})",
-    )
+    method_option(p)
+    face_option(p)  # the face --measures poses
     p.add_argument("--rules", default="rules", help="context rule table, by name or path (.toml)")
     p.add_argument(
         "--fps",
@@ -405,7 +408,7 @@ def _tracks(args) -> int:
         from stimuli.face.loader import load_face
         from stimuli.face.measures import measure_tracks, measures_csv
 
-        write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face())))
+        write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face(args.face))))
         written.append(args.measures)
     if args.plot is not None:
         from coarticulation.plot import plot_tracks
