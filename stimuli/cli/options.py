@@ -48,6 +48,14 @@ def render_options(p: argparse.ArgumentParser, method: bool = True) -> None:
     if method:
         method_option(g)
     g.add_argument(
+        "--expression",
+        metavar="NAME[:WEIGHT]",
+        default=None,
+        help="hold an emotion (happiness, sadness, surprise, fear, anger, disgust) or an "
+        "action unit (AU12 ...) over the whole stimulus, at WEIGHT 0..1 (default 1), added "
+        "to the speech (default: none)",
+    )
+    g.add_argument(
         "--fps",
         default=DEFAULT_FPS,
         help=f"frame rate, exact: 25, 30, 30000/1001, 50, 60 (default {DEFAULT_FPS})",
@@ -242,6 +250,7 @@ def settings(args):
     s = Settings(
         face=args.face,
         method=getattr(args, "method", DEFAULT_METHOD),
+        expression=args.expression,
         fps=args.fps,
         size=args.size,
         view=args.view,
@@ -265,6 +274,10 @@ def settings(args):
         **audio,
     )
     blink_params(s)
+    if s.expression is not None:
+        from stimuli.face.expressions import parse_expression
+
+        parse_expression(s.expression)  # a bad one fails before any work
     return s
 
 

@@ -71,7 +71,10 @@ class Settings:
     (:mod:`stimuli.designs.luminance`).  ``blinks`` is ``"natural"`` or ``"none"``;
     ``blink_guard_ms`` (None: the table's, 150) is the protected half-window around each
     consonant's start and end, ``blink_seed`` the schedule's seed and ``blink_table`` the
-    blink table by name or path (:mod:`coarticulation.blinks`).
+    blink table by name or path (:mod:`coarticulation.blinks`).  ``expression``
+    (``"NAME[:WEIGHT]"``, an emotion or action unit of ``stimuli/face/data/expressions.toml``)
+    is held over the whole stimulus, lead frames included: its channel values are added to
+    the tracks (:func:`hold_expression`).
     """
 
     fps: str = DEFAULT_FPS
@@ -101,6 +104,7 @@ class Settings:
     blink_guard_ms: float | None = None
     blink_seed: int = 0
     blink_table: str = "blinks"
+    expression: str | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -120,6 +124,7 @@ class Timeline:
     lead_out_frames: int
     events: list[tuple[float, str]]
     blinks: blink_model.Schedule | None = None  # None: Settings.blinks is "none"
+    held: tuple[str, ...] = ()  # channels held over the lead frames too (an expression)
 
     @property
     def frame_count(self) -> int:
@@ -185,6 +190,9 @@ def plan_timeline(source: str | Tracks, s: Settings, blink_set: str | None = Non
         total = tracks.n_frames + n_in + n_out
         segments = _shift(tracks.segments, lead_in, float(Fraction(total) / fps))
         tracks = Tracks(fps, tracks.channels, values, segments, tracks.method, tracks.params)
+    held = ()
+    if s.expression is not None:
+        tracks, held = hold_expression(tracks, s)
     schedule = None
     params = blink_params(s)
     if params is not None:
@@ -192,7 +200,31 @@ def plan_timeline(source: str | Tracks, s: Settings, blink_set: str | None = Non
             tracks.segments, tracks.n_frames, fps, params, s.blink_seed, shared=blink_set
         )
         tracks = blink_model.apply_blinks(tracks, schedule)
-    return Timeline(fps, tracks, n_in, n_out, events, schedule)
+    return Timeline(fps, tracks, n_in, n_out, events, schedule, held)
+
+
+def hold_expression(tracks: Tracks, s: Settings) -> tuple[Tracks, tuple[str, ...]]:
+    """``tracks`` with ``s.expression`` held on every frame, and the channels it sets.
+
+    The expression's channel values (:func:`stimuli.face.expressions.expression_values`, its
+    bilateral names expanded for ``s.face``) are added to the tracks' own, as
+    :func:`~stimuli.face.expressions.combine` adds an expression to a phoneme's target: the
+    muscle activations and fractions add and are clamped to 0..1, the jaw angles add.  This
+    additive layering of expression and speech is lipstim's reading of Waters (1987), whose
+    muscles add their displacements."""
+    from stimuli.face.expressions import expression_values, parse_expression
+
+    name, weight = parse_expression(s.expression)
+    values = expression_values(name, load_face(s.face).channels, weight)
+    channels = list(tracks.channels) + [c for c in values if c not in tracks.channels]
+    out = np.zeros((tracks.n_frames, len(channels)))
+    out[:, : len(tracks.channels)] = tracks.values
+    for c, v in values.items():
+        k = channels.index(c)
+        out[:, k] = out[:, k] + v if c == "jaw_deg" else np.clip(out[:, k] + v, 0.0, 1.0)
+    held = tuple(c for c in values)
+    return Tracks(tracks.fps, tuple(channels), out, tracks.segments, tracks.method,
+                  tracks.params), held  # fmt: skip
 
 
 def blink_params(s: Settings):
@@ -266,6 +298,7 @@ def render_frames(
     n_in, n_body = timeline.lead_in_frames, timeline.frame_count - timeline.lead_out_frames
     tracks = timeline.tracks
     lids = [c for c in blink_model.CHANNELS if c in tracks.channels]
+    lids += [c for c in timeline.held if c not in lids]  # an expression held throughout
 
     def lead(n):
         values = {c: v for c in lids if (v := float(tracks.channel(c)[n])) != 0.0}

@@ -31,6 +31,25 @@ def names(table: DataTable | None = None) -> list[str]:
     return list(table.section("expressions"))
 
 
+def parse_expression(text: str, table: DataTable | None = None) -> tuple[str, float]:
+    """``"NAME[:WEIGHT]"`` -> ``(name, weight)``: an emotion or action unit of ``table`` and
+    its intensity, 0..1 (default 1); anything else is a one-line LipstimError."""
+    name, sep, weight = str(text).partition(":")
+    table = table or load_expressions()
+    valid = [*table.section("expressions"), *table.section("action_units")]
+    if name not in valid:
+        raise LipstimError(f"unknown expression '{name}'; valid: {', '.join(valid)}, as NAME or "
+                           "NAME:WEIGHT (e.g. happiness:0.5)")  # fmt: skip
+    try:
+        w = float(weight) if sep else 1.0
+    except ValueError:
+        w = float("nan")
+    if not 0.0 <= w <= 1.0:
+        raise LipstimError(f"expression '{text}': the weight must be a number 0..1, e.g. "
+                           f"{name}:0.5")  # fmt: skip
+    return name, w
+
+
 def _expand(channel: str, channels: tuple[str, ...] | None) -> list[str]:
     if channels is None or channel in channels:
         return [channel]
