@@ -64,7 +64,8 @@ def test_an_unknown_face_is_one_line_and_writes_nothing(tmp_path):
     p = run_lipstim("say", "a/b/a", "--face", "nosuch", "--size", "64x48", "-o", out)
     assert p.returncode == 1
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and "nosuch" in lines[0] and "human" in lines[0], p.stderr
+    assert len(lines) == 1 and "unknown face 'nosuch'" in lines[0], p.stderr
+    assert "human" in lines[0] and "expressions" not in lines[0]
     assert not out.exists() and not out.with_suffix(".json").exists()
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -267,12 +266,9 @@ def _face(value, ctx):
     path = _design_path(text, ctx, "face file")
     if path is not None:
         return path
-    shipped = sorted(
-        p.name.removesuffix(".toml")
-        for p in resources.files("stimuli.face").joinpath("data").iterdir()
-        if p.name.endswith(".toml")
-    )
-    return _choice(text, shipped, "shipped face (or give a path to a .toml)")
+    from stimuli.face.params import face_names
+
+    return _choice(text, face_names(), "shipped face (or give a path to a .toml)")
 
 
 def _method(value, ctx):

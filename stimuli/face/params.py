@@ -34,8 +34,21 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def face_names() -> list[str]:
+    """The shipped faces' names (``stimuli/face/data/*.toml`` less the tables that are not
+    faces), sorted."""
+    data = resources.files(PACKAGE).joinpath("data")
+    names = (p.name.removesuffix(".toml") for p in data.iterdir() if p.name.endswith(".toml"))
+    return sorted(n for n in names if n not in NOT_FACES)
+
+
 def load_face_table(name_or_path: str | Path) -> DataTable:
     """A face TOML with its ``extends`` chain merged (at most 4 deep)."""
+    text = str(name_or_path)
+    if not isinstance(name_or_path, Path) and "/" not in text and not text.endswith(".toml"):
+        if text not in face_names():
+            raise LipstimError(f"unknown face '{text}'; valid: {', '.join(face_names())} (or give "
+                               "a path to a face or rig .toml)")  # fmt: skip
     table = load_table(PACKAGE, name_or_path)
     data, origins = dict(table.data), [table.origin]
     for _ in range(4):
@@ -62,10 +75,7 @@ def load_face_table(name_or_path: str | Path) -> DataTable:
 def list_presets() -> list[tuple[str, str]]:
     """(name, description) of every shipped face, sorted by name."""
     out = []
-    for entry in sorted(resources.files(PACKAGE).joinpath("data").iterdir(), key=lambda p: p.name):
-        name = entry.name.removesuffix(".toml")
-        if not entry.name.endswith(".toml") or name in NOT_FACES:
-            continue
+    for name in face_names():
         table = load_face_table(name)
         meta = table.data.get("meta", {})
         out.append((name, str(meta.get("description", ""))))
