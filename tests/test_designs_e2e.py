@@ -174,7 +174,7 @@ def test_framing_matches_the_rendered_face(vcv):
         "from stimuli.designs.decode import frames_at\n"
         f"sc = json.load(open({str(vcv / 'aba.json')!r}))\n"
         "fr = framing_from_sidecar(sc)\n"
-        "from stimuli.face.face import load_face\n"
+        "from stimuli.face.loader import load_face\n"
         "from stimuli.designs.framing import project\n"
         "from stimuli.render.scene import frame_camera, load_view\n"
         "face = load_face(); lm = face.landmarks\n"

@@ -87,7 +87,7 @@ def test_assets_are_found_by_metadata_and_checked_against_the_record(tmp_path, m
 
 def test_loading_the_talker_never_imports_anny_or_torch():
     code = (
-        "import sys; from stimuli.face.face import load_face; load_face('human'); "
+        "import sys; from stimuli.face.loader import load_face; load_face('human'); "
         "print('anny' in sys.modules, 'torch' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -153,7 +153,7 @@ def test_default_rendering_is_byte_identical_across_processes():
     code = (
         "import hashlib\n"
         "from stimuli.encode.colour import output\n"
-        "from stimuli.face.face import load_face\n"
+        "from stimuli.face.loader import load_face\n"
         "from stimuli.render.renderer import FaceRenderer\n"
         "f = load_face()\n"
         "outs = [output('video', 'bt709', 'uint8'), output('lin', 'linear', 'float16')]\n"
