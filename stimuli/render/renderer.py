@@ -23,7 +23,8 @@ Per frame only what must be done is done: the index buffer may be reduced where 
 flat (``detail``, :mod:`stimuli.render.detail`; positions and normals stay the full mesh's), and
 the resolve pass covers only the tiles the projected triangles can reach, the rest cleared to
 the values the resolve gives for bare background (measured once, so the bytes are the same;
-:mod:`stimuli.render.resolve`), and in a sequence a frame that repeats the previous frame's positions is copied, not drawn.
+:mod:`stimuli.render.resolve`), and in a sequence a frame that repeats the previous frame's
+positions is copied, not drawn.
 """
 
 from __future__ import annotations

@@ -128,7 +128,8 @@ class Resolve:
         gl.glDisable(gl.GL_DEPTH_TEST)
         gl.glBindVertexArray(self._vao)
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._quads)
-        gl.glBufferData(gl.GL_ARRAY_BUFFER, max(quads.nbytes, 8), quads, gl.GL_STREAM_DRAW)
+        if len(quads):  # nothing to resolve: the outputs are only cleared
+            gl.glBufferData(gl.GL_ARRAY_BUFFER, quads.nbytes, quads, gl.GL_STREAM_DRAW)
         gl.glViewport(0, 0, w, h)
         for i, (o, fbo, prog) in enumerate(self.passes):
             gl.glBindFramebuffer(gl.GL_FRAMEBUFFER, fbo)
