@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -60,9 +60,10 @@ VIDEO = "video"
 FRAMES = "frames"
 
 
-@dataclass
+@dataclass(frozen=True)
 class Settings:
-    """Everything that determines a stimulus besides its input text.
+    """Everything that determines a stimulus besides its input text; built, never changed
+    (frozen: use :func:`dataclasses.replace` for a variant).
 
     ``frames`` is a frame format (``png8``, ``png16``, ``tiff16``, ``exr-half``,
     ``exr-float``) or None; ``audio`` a WAV path or :class:`~stimuli.encode.audio.Audio`;
@@ -105,13 +106,12 @@ class Settings:
     blink_seed: int = 0
     blink_table: str = "blinks"
     expression: str | None = None
-    extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.frames is True:  # the older flag form: --frames meant 8-bit PNGs
-            self.frames = "png8"
+            object.__setattr__(self, "frames", "png8")
         elif self.frames is False:
-            self.frames = None
+            object.__setattr__(self, "frames", None)
 
 
 @dataclass
