@@ -212,7 +212,7 @@ def hold_expression(tracks: Tracks, s: Settings) -> tuple[Tracks, tuple[str, ...
     muscle activations and fractions add and are clamped to 0..1, the jaw angles add.  This
     additive layering of expression and speech is lipstim's reading of Waters (1987), whose
     muscles add their displacements."""
-    from stimuli.face.expressions import expression_values, parse_expression
+    from stimuli.face.expressions import clamp_sum, expression_values, parse_expression
 
     name, weight = parse_expression(s.expression)
     values = expression_values(name, load_face(s.face).channels, weight)
@@ -221,7 +221,7 @@ def hold_expression(tracks: Tracks, s: Settings) -> tuple[Tracks, tuple[str, ...
     out[:, : len(tracks.channels)] = tracks.values
     for c, v in values.items():
         k = channels.index(c)
-        out[:, k] = out[:, k] + v if c == "jaw_deg" else np.clip(out[:, k] + v, 0.0, 1.0)
+        out[:, k] = clamp_sum(c, out[:, k] + v)
     held = tuple(c for c in values)
     return Tracks(tracks.fps, tuple(channels), out, tracks.segments, tracks.method,
                   tracks.params), held  # fmt: skip

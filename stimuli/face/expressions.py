@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
+
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
 
@@ -98,10 +100,16 @@ def expression_values(
     return combine(out)
 
 
+def clamp_sum(channel: str, value):
+    """A summed value of ``channel`` (a float or an array): the jaw angle as it is, every
+    other channel clamped to 0..1."""
+    return value if channel == "jaw_deg" else np.clip(value, 0.0, 1.0)
+
+
 def combine(*layers: Mapping[str, float]) -> dict[str, float]:
-    """Sum channel values; everything but ``jaw_deg`` is clamped to 0..1."""
+    """Sum channel values; everything but ``jaw_deg`` is clamped to 0..1 (:func:`clamp_sum`)."""
     out: dict[str, float] = {}
     for layer in layers:
         for k, v in layer.items():
             out[k] = out.get(k, 0.0) + float(v)
-    return {k: (v if k == "jaw_deg" else min(max(v, 0.0), 1.0)) for k, v in out.items()}
+    return {k: float(clamp_sum(k, v)) for k, v in out.items()}

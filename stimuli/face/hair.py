@@ -116,10 +116,7 @@ def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 1):
     the hairline, where the shell comes out of the skin, is a fine curve on hm08's coarse
     scalp."""
 
-    def above_line(points):
-        return hairline_height(points, eye_mid, p)
-
-    above, _ = above_line(skin)
+    above, _ = hairline_height(skin, eye_mid, p)
     # The shell reaches ``taper_mm`` below the hairline, where it is under the skin: its edge
     # is then the smooth curve where it comes out of the skin, not a row of faces.
     keep = faces[(above[faces] > -p["taper_mm"]).any(axis=1)]
@@ -137,7 +134,7 @@ def hair_shell(skin, faces, normals, eye_mid, p: dict, splits: int = 1):
     base = np.einsum("vk,vkd->vd", weights, skin[parents])
     nrm = np.einsum("vk,vkd->vd", weights, normals[parents])
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    above, az = above_line(base)
+    above, az = hairline_height(base, eye_mid, p)
     side = np.clip((az - 30.0) / 60.0, 0.0, 1.0)
     full = p["thickness"] + (p["side_thickness"] - p["thickness"]) * side
     t = np.clip((above + p["taper_mm"]) / (2.0 * p["taper_mm"]), 0.0, 1.0)

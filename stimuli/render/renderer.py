@@ -50,7 +50,6 @@ from stimuli.render.pyrender_adapter import (
     import_pyrender,
     make_context,
     release_context,
-    table_buffer,
 )
 from stimuli.render.resolve import TILE, Resolve
 from stimuli.render.scene import (
@@ -247,7 +246,6 @@ class FaceRenderer:
         gl.glBindBuffer(gl.GL_ELEMENT_ARRAY_BUFFER, ebo)
         gl.glBufferData(gl.GL_ELEMENT_ARRAY_BUFFER, indices.nbytes, indices, gl.GL_STATIC_DRAW)
         gl.glBindVertexArray(0)
-        self._encode = table_buffer(gl, self._coded.table) if self._coded is not None else None
         self._build_shading()
         self._build_targets()
         self._resolver.calibrate(self._work_fbo, self._clear)
@@ -371,7 +369,8 @@ class FaceRenderer:
         gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
         gl.glEnable(gl.GL_DEPTH_TEST)
         if self._coded is not None:
-            gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, ENCODE_BINDING, self._encode)
+            gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, ENCODE_BINDING,
+                                self._resolver.tables[self._coded.name])  # fmt: skip
         gl.glBindVertexArray(self._vao)
         for per_pixel, first, count in self._draws:
             gl.glUseProgram(self._programs[per_pixel])

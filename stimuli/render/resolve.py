@@ -59,9 +59,11 @@ class Resolve:
         self._coded = coded
         self._source = source
         w, h = size
-        self._tables = {o.name: table_buffer(gl, o.table) for o in outputs if o.encoded}
+        # Each encoded output's transfer table (the shading pass reads the coded output's
+        # too), and the coded output's inverse, as uniform buffers.
+        self.tables = {o.name: table_buffer(gl, o.table) for o in outputs if o.encoded}
         if coded is not None:
-            self._tables["decode"] = table_buffer(gl, coded.inverse)
+            self.tables["decode"] = table_buffer(gl, coded.inverse)
         self.passes = []
         for i, o in enumerate(outputs):
             fmt = getattr(gl, OUT_FORMATS[o.dtype])
@@ -144,9 +146,9 @@ class Resolve:
             gl.glActiveTexture(gl.GL_TEXTURE0)
             gl.glBindTexture(*self._source)
             if o.encoded:
-                gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, ENCODE_BINDING, self._tables[o.name])
+                gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, ENCODE_BINDING, self.tables[o.name])
             if self._coded is not None:
-                gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, DECODE_BINDING, self._tables["decode"])
+                gl.glBindBufferBase(gl.GL_UNIFORM_BUFFER, DECODE_BINDING, self.tables["decode"])
             gl.glDrawArrays(gl.GL_TRIANGLES, 0, len(quads))
         gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
 

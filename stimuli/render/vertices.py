@@ -1,5 +1,5 @@
 """Per-frame CPU work on vertex data for the renderer (no OpenGL here): smooth normals, and
-the screen rectangle and the tiles the drawn parts can touch."""
+the screen tiles the drawn triangles can touch."""
 
 from __future__ import annotations
 
@@ -84,8 +84,8 @@ def tile_cover(view_proj: np.ndarray, positions: np.ndarray, clusters, size,
     the bottom (OpenGL window coordinates), each tile ``tile`` x ``tile`` pixels of the
     ``size`` (w, h) image.  A triangle touches only pixels inside the bounding box of its
     projected corners, so inside the box of its group's corners; the boxes are taken with one
-    pixel of margin on every side.  None when any point
-    lies behind the camera (then every tile may be touched)."""
+    pixel of margin on every side.  None when any point lies behind the camera (then every
+    tile may be touched)."""
     w, h = size
     nx, ny = -(-w // tile), -(-h // tile)
     vertices, starts = clusters
@@ -123,8 +123,9 @@ def cover_quads(cover: np.ndarray | None, tile: int, size) -> np.ndarray:
         cover = np.ones((-(-h // tile), -(-w // tile)), dtype=bool)
     padded = np.zeros((cover.shape[0], cover.shape[1] + 2), dtype=np.int8)
     padded[:, 1:-1] = cover
-    rows, starts = np.nonzero(np.diff(padded, axis=1) == 1)
-    _, ends = np.nonzero(np.diff(padded, axis=1) == -1)
+    step = np.diff(padded, axis=1)
+    rows, starts = np.nonzero(step == 1)
+    _, ends = np.nonzero(step == -1)
     x0 = starts * tile
     x1 = np.minimum(ends * tile, w)
     y0 = h - np.minimum((rows + 1) * tile, h)  # flipped: source row r -> output h - r
