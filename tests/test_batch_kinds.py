@@ -14,7 +14,7 @@ import ctypes.util
 import pytest
 
 from stimuli.batch.design import load_design
-from stimuli.batch.tasks import groups, stimulus_hashes
+from stimuli.batch.tasks import groups, stimulus_keys
 from visemes.errors import LipstimError
 
 needs_espeak = pytest.mark.skipif(
@@ -31,7 +31,7 @@ def write(tmp_path, text, name="exp.toml"):
 
 def hashes(path) -> dict[str, str]:
     design = load_design(path)
-    found, _, _ = stimulus_hashes(design, VERSIONS)
+    found, _, _ = stimulus_keys(design.stimuli, VERSIONS)
     return {s.id: h for s, h in zip(design.stimuli, found, strict=True)}
 
 
@@ -118,7 +118,7 @@ def test_each_step_is_one_render_that_its_degraded_versions_share(tmp_path):
         )
     )
     assert len(d.stimuli) == 12
-    found = groups(d)
+    found = groups(d.stimuli)
     assert [len(g.members) for g in found] == [2] * 6
     for g in found:
         a, b = (d.stimuli[i] for i in g.members)
@@ -156,11 +156,11 @@ def test_an_espeak_design_makes_spoken_tokens_and_hashes_the_engine(tmp_path):
     # another espeak-ng version is another input: the same stimulus hashes differently
     from dataclasses import replace
 
-    from stimuli.batch.tasks import input_hash
+    from stimuli.batch.key import render_key
 
     digests = {"face": "f", "audio": None}
     older = replace(s.recipe, speech=replace(s.recipe.speech, engine=(("espeak_version", "1.50"),)))
-    assert input_hash(s, digests, VERSIONS) != input_hash(
+    assert render_key(s, digests, VERSIONS) != render_key(
         replace(s, recipe=older), digests, VERSIONS
     )
 
@@ -174,7 +174,7 @@ def test_a_voice_factor_names_and_separates_its_stimuli(tmp_path):
         )
     )
     assert [s.id for s in d.stimuli] == ["aba_en-us", "aba_en-gb-x-rp"]
-    assert len(groups(d)) == 2  # same text and settings, different speech: two renders
+    assert len(groups(d.stimuli)) == 2  # same text and settings, different speech: two renders
 
 
 MCGURK = """

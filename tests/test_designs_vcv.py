@@ -1,5 +1,5 @@
-"""VCV sets: names, repetitions and jitter (with a stand-in renderer, no OpenGL), validation
-rules on constructed sidecars."""
+"""VCV sets: names, repetitions and jitter, resuming through the one runner (with a stand-in
+renderer, no OpenGL), validation rules on constructed sidecars."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stimuli.batch.runner import run_specs
+from stimuli.batch.sets import vcv_specs
 from stimuli.designs import vcv_set
 from stimuli.designs.stimulus import Settings
 from stimuli.designs.validate import validate_stimulus
@@ -76,6 +78,7 @@ def fake_render(calls):
         out = Path(out)
         stem = out.with_suffix("")
         calls.append((text, out.name, settings.rate))
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(f"video {text} {settings.rate}".encode())
         stem.with_name(stem.name + ".tracks.csv").write_text("time,jaw_deg\n0.0,0.0\n")
         stem.with_name(stem.name + ".TextGrid").write_text("tg")
@@ -99,13 +102,22 @@ def fake_render(calls):
     return render
 
 
-def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
+def render_set(tmp_path, monkeypatch, tokens, settings, force=False):
+    """Run a set's specs through the runner in this process, with the stand-in renderer;
+    returns (the renders' (text, name, rate), the names kept, the sidecar paths)."""
     calls = []
-    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
+    monkeypatch.setattr("stimuli.designs.stimulus.render_stimulus", fake_render(calls))
     monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
+    run = run_specs(vcv_specs(tokens, settings), tmp_path, workers=1, force=force)
+    run.raise_failed()
+    kept = [o["id"] + ".mp4" for o in run.outcomes if o["status"] == "skipped"]
+    return calls, kept, [t.out.with_suffix(".json") for t in tokens]
+
+
+def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
     tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=2)
-    paths = vcv_set.render_vcv_set(tokens, Settings())
-    assert calls == [("a/b/a", "a-b-a_r1.mp4", 1.0)]  # rendered once
+    calls, _, paths = render_set(tmp_path, monkeypatch, tokens, Settings())
+    assert [c[0] for c in calls] == ["a/b/a"]  # rendered once
     r1, r2 = (json.loads(p.read_text()) for p in paths)
     assert (tmp_path / "a-b-a_r2.mp4").read_bytes() == (tmp_path / "a-b-a_r1.mp4").read_bytes()
     assert r2["files"] == {
@@ -127,11 +139,8 @@ def test_repetitions_are_copies_under_their_own_names(tmp_path, monkeypatch):
 
 
 def test_jittered_repetitions_render_at_their_recorded_rates(tmp_path, monkeypatch):
-    calls = []
-    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
-    monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
     tokens = vcv_set.plan_vcv_set("b", "a", tmp_path, repetitions=3, jitter_seed=4)
-    paths = vcv_set.render_vcv_set(tokens, Settings(rate=1.2))
+    calls, _, paths = render_set(tmp_path, monkeypatch, tokens, Settings(rate=1.2))
     assert len(calls) == 3
     for (_, _, rate), p in zip(calls, paths, strict=True):
         design = json.loads(p.read_text())["design"]
@@ -144,15 +153,13 @@ def test_jittered_repetitions_render_at_their_recorded_rates(tmp_path, monkeypat
 
 
 def _stamp(folder):
-    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(folder.iterdir())}
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(folder.iterdir())
+            if p.is_file()}  # fmt: skip
 
 
-def _resume_run(tmp_path, monkeypatch, settings, **kw):
-    calls, kept = [], []
-    monkeypatch.setattr(vcv_set, "render_stimulus", fake_render(calls))
-    monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
-    tokens = vcv_set.plan_vcv_set("b,d", "a", tmp_path, repetitions=2)
-    vcv_set.render_vcv_set(tokens, settings, on_skip=kept.append, **kw)
+def _resume_run(tmp_path, monkeypatch, settings, force=False, repetitions=2):
+    tokens = vcv_set.plan_vcv_set("b,d", "a", tmp_path, repetitions=repetitions)
+    calls, kept, _ = render_set(tmp_path, monkeypatch, tokens, settings, force)
     return [c[1] for c in calls], kept
 
 
@@ -163,8 +170,16 @@ def test_a_rerun_keeps_finished_tokens_untouched(tmp_path, monkeypatch):
     again, kept = _resume_run(tmp_path, monkeypatch, Settings())
     assert again == [] and kept == ["a-b-a_r1.mp4", "a-b-a_r2.mp4", "a-d-a_r1.mp4", "a-d-a_r2.mp4"]
     assert _stamp(tmp_path) == before  # nothing rewritten: same mtime_ns and bytes
-    sidecar = json.loads((tmp_path / "a-b-a_r2.json").read_text())
-    assert len(sidecar["resume"]["key"]) == 64 and "settings" in sidecar["resume"]["covers"]
+    marker = json.loads((tmp_path / ".lipstim-batch" / "done" / "a-b-a_r2.json").read_text())
+    assert len(marker["hash"]) == 64 and "a-b-a_r2.mp4" in marker["files"]
+
+
+def test_a_rerun_with_more_repetitions_relabels_without_rendering(tmp_path, monkeypatch):
+    _resume_run(tmp_path, monkeypatch, Settings())
+    calls, kept = _resume_run(tmp_path, monkeypatch, Settings(), repetitions=3)
+    assert calls == [] and len(kept) == 4  # the r3s are copies of the kept r1s
+    design = json.loads((tmp_path / "a-b-a_r1.json").read_text())["design"]
+    assert design["repetitions"] == 3 and (tmp_path / "a-d-a_r3.mp4").is_file()
 
 
 def test_a_changed_setting_a_changed_file_or_force_renders_again(tmp_path, monkeypatch):
@@ -181,14 +196,22 @@ def test_a_changed_setting_a_changed_file_or_force_renders_again(tmp_path, monke
     assert calls == ["a-b-a_r1.mp4", "a-d-a_r1.mp4"] and kept == []
 
 
-def test_the_render_key_covers_software_and_speech(tmp_path, monkeypatch):
-    token = vcv_set.plan_vcv_set("b", "a", tmp_path)[0]
-    part = {"name": "default", "fingerprint": "f", "table": {}}
-    base = vcv_set.token_key(token, Settings(), part, {"lipstim": "0.1"})
-    assert base == vcv_set.token_key(token, Settings(), part, {"lipstim": "0.1"})
-    assert base != vcv_set.token_key(token, Settings(), part, {"lipstim": "0.2"})
-    assert base != vcv_set.token_key(token, Settings(), {**part, "fingerprint": "g"}, {})
-    assert base != vcv_set.token_key(token, Settings(rate=1.01), part, {"lipstim": "0.1"})
+def test_the_render_key_covers_software_settings_and_face_but_not_the_set_record(tmp_path):
+    from dataclasses import replace
+
+    from stimuli.batch.key import render_key
+
+    (spec,) = vcv_specs(vcv_set.plan_vcv_set("b", "a", tmp_path), Settings())
+    digests = {"face": "f", "audio": None}
+    base = render_key(spec, digests, {"lipstim": "0.1"})
+    assert base == render_key(spec, digests, {"lipstim": "0.1"})
+    assert base != render_key(spec, digests, {"lipstim": "0.2"})
+    assert base != render_key(spec, {**digests, "face": "g"}, {"lipstim": "0.1"})
+    assert base != render_key(spec, {**digests, "face_files": {"m.obj": "h"}}, {"lipstim": "0.1"})
+    faster = replace(spec, settings=Settings(rate=1.01))
+    assert base != render_key(faster, digests, {"lipstim": "0.1"})
+    relabelled = replace(spec, annotation={"design": {"set": "other"}})
+    assert base == render_key(relabelled, digests, {"lipstim": "0.1"})
 
 
 # -- validation rules on constructed sidecars ----------------------------------------------

@@ -31,6 +31,7 @@ from typing import Any
 from stimuli.batch.continua import check_step_keys, read_continuum
 from stimuli.batch.params import PARAMS, STEP_KEYS, Context, params
 from stimuli.batch.sources import NONE, chain_of, check_wav, read_chains
+from stimuli.batch.spec import StimulusSpec
 from stimuli.batch.speech import PAIR_KEYS, SpeechReader, is_source, pair_name, where_of
 from stimuli.batch.values import SAFE_PART, Bad
 from stimuli.designs.stimulus import Settings
@@ -55,25 +56,6 @@ def settings_fields() -> set[str]:
 
 
 # --- the expanded design ---------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StimulusSpec:
-    """One stimulus of a design: where it goes, what it says and how it is rendered."""
-
-    id: str
-    folder: str  # POSIX path below the output folder, "" for the top
-    text: str
-    levels: dict[str, Any]  # the factor levels of this stimulus (design keys -> values)
-    settings: Settings
-    degradation: tuple = ()  # the Specs applied to the rendered video, in order; () for none
-    condition: str | None = None  # the degradation level's name (None when undegraded)
-    recipe: Any = None  # a continuum step, spoken token or McGurk pair (stimuli.batch.recipes)
-
-    @property
-    def stem(self) -> str:
-        """``folder/id`` (or ``id``): the output path without suffix, below the output folder."""
-        return f"{self.folder}/{self.id}" if self.folder else self.id
 
 
 @dataclass(frozen=True)

@@ -170,6 +170,34 @@ class BatchFolder:
         write_atomic(self.marker_path(stimulus_id), json.dumps(marker, indent=1, sort_keys=True))
         return written
 
+    def annotate(self, stimulus_id: str, stem: str, annotation: dict) -> bool:
+        """Set ``annotation``'s records in a finished stimulus's sidecar, and its sha256 in
+        the marker, if the sidecar holds other ones; True if it was rewritten."""
+        path = self.target(f"{stem}.json")
+        sidecar = json.loads(path.read_text(encoding="utf-8"))
+        if all(sidecar.get(k) == v for k, v in annotation.items()):
+            return False
+        data = (json.dumps(sidecar | annotation, indent=2, sort_keys=True) + "\n").encode()
+        marker = self.read_marker(stimulus_id)
+        self.marker_path(stimulus_id).unlink(missing_ok=True)  # unfinished until rewritten
+        write_atomic(path, data)
+        marker["files"][f"{stem}.json"] = hashlib.sha256(data).hexdigest()
+        write_atomic(self.marker_path(stimulus_id), json.dumps(marker, indent=1, sort_keys=True))
+        return True
+
+    def adopt(self, stimulus_id: str, stem: str, key: str, info: dict) -> None:
+        """Write the finished marker of a stimulus whose files are already in place (as its
+        sidecar lists them), with the sha256 they have now."""
+        sidecar = self.target(f"{stem}.json")
+        folder = str(PurePosixPath(stem).parent)
+        prefix = "" if folder == "." else folder + "/"
+        names = [*json.loads(sidecar.read_text(encoding="utf-8"))["sha256"], sidecar.name]
+        files = {prefix + n: sha256(self.target(prefix + n)) for n in names}
+        marker = {"format": MARKER_FORMAT, "id": stimulus_id, "stem": stem, "hash": key,
+                  "files": files, **info}  # fmt: skip
+        self.done.mkdir(parents=True, exist_ok=True)
+        write_atomic(self.marker_path(stimulus_id), json.dumps(marker, indent=1, sort_keys=True))
+
     # --- cleaning up after a killed run ----------------------------------------------------
 
     def clean(self, folders: Iterable[str]) -> list[Path]:

@@ -12,8 +12,9 @@ command that makes the same stimulus alone, so a batch stimulus is that command'
   the token is timed by its own speech, stops re-timed to the audio's closure and burst,
   and that speech is the audio, placed at ``audio_offset_ms``;
 * :class:`McGurk`: :func:`stimuli.designs.mcgurk.prepare_mcgurk` and
-  :func:`~stimuli.designs.mcgurk.render_mcgurk` (as ``lipstim mcgurk``): the visual token's
-  video with the audio token's speech, anchor on anchor, plus the offset.
+  :func:`~stimuli.designs.mcgurk.render_pair` (as ``lipstim mcgurk``): the visual token's
+  video with the audio token's speech, anchor on anchor, plus the offset;
+* :class:`TracksFile`: a tracks file's tracks, as ``lipstim render TRACKS``.
 
 :meth:`record` is what the input hash covers (with the sha256 of :meth:`input_files`);
 :meth:`render` and :meth:`audio` return the audio before placement
@@ -102,6 +103,14 @@ class Speech:
                 f"{dict(self.engine)} there); install the same espeak-ng (and MBROLA voice) on "
                 "every worker"
             )
+
+
+def speech_of(source) -> Speech:
+    """The :class:`Speech` of a command's checked
+    :class:`~stimuli.designs.speech_audio.AudioSource` (its engine recorded now)."""
+    recordings = str(source.recordings) if source.recordings is not None else None
+    engine = engine_record(source.name, source.voice)
+    return Speech(source.name, source.voice, recordings, tuple(sorted(engine.items())))
 
 
 @dataclass(frozen=True)
@@ -223,12 +232,43 @@ class McGurk:
         return pair, source, prepare_mcgurk([pair], settings, source, self.visual_timing)
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.mcgurk import render_mcgurk
+        from stimuli.designs.mcgurk import render_pair
 
         pair, source, prepared = self.prepare(out, settings)
-        # force: the batch keeps its own finished markers (stimuli/batch/folder.py)
-        render_mcgurk([pair], settings, source, prepared=prepared, face=face, force=True)
+        render_pair(pair, 0, prepared, settings, source, face, progress)
         return prepared.placements[0].audio
 
     def audio(self, settings):
         return self.prepare(Path("x.mp4"), settings)[2].placements[0].audio
+
+
+@dataclass(frozen=True)
+class TracksFile:
+    """A tracks file's :class:`~coarticulation.tracks.Tracks` (``lipstim render TRACKS``),
+    with the phonemes it was given; ``label`` is the sidecar's input."""
+
+    tracks: object  # Tracks
+    label: str
+
+    kind = "tracks"
+
+    def record(self) -> dict:
+        from stimuli.batch.key import tracks_digest
+
+        return {"kind": self.kind, "label": self.label, "tracks": tracks_digest(self.tracks)}
+
+    def input_files(self) -> tuple[str, ...]:
+        return ()
+
+    def check(self, host: str) -> None:
+        return None
+
+    def render(self, out: Path, settings, face, progress=None):
+        from stimuli.designs.stimulus import render_stimulus
+
+        render_stimulus(self.tracks, out, settings, face=face, progress=progress,
+                        input_label=self.label)  # fmt: skip
+        return None  # any audio is the settings' WAV
+
+    def audio(self, settings):
+        return None

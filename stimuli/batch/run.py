@@ -1,32 +1,28 @@
-"""Running a whole design: skip what is finished, render the rest, write the set and a report.
+"""Running a whole design: its rows through the one runner, then the trial lists and a report.
 
-:func:`run_batch` takes the output folder's lock, cleans what a killed run left, hashes each
-stimulus's inputs (text, every setting, the face table's bytes and the software versions),
-skips every stimulus whose finished marker has that hash and intact files, renders the rest
-in a local process pool or on a Dask cluster, writes each result as it arrives (atomically,
-finished marker last), and ends with ``DIR/batch-report.json``, the trial-list hook and a
+:func:`run_batch` hands the design's stimuli to :func:`stimuli.batch.runner.run_specs` (which
+locks the folder, keeps what is finished with the same render key, renders the rest in a
+local process pool or on a Dask cluster and writes each result atomically), copies the design
+file into the folder, and ends with ``DIR/batch-report.json``, the trial-list hook and a
 summary.  A failing stimulus is reported and the others go on.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import sys
-import time
 from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TextIO
 
-from stimuli.batch.design import Design, StimulusSpec
+from stimuli.batch.design import Design
 from stimuli.batch.folder import BatchFolder
 from stimuli.batch.hooks import run_trial_list_hook
-from stimuli.batch.tasks import make_tasks, stimulus_hashes
-from stimuli.batch.worker import NOT_KEPT, render_task, worker_env
+from stimuli.batch.runner import Run, run_specs, show
+from stimuli.batch.spec import StimulusSpec
+from stimuli.batch.tasks import stimulus_keys
 from stimuli.encode.files import write_atomic
-from visemes.errors import LipstimError
 
 REPORT_FORMAT = "lipstim-batch-report/1"
 REPORT_NAME = "batch-report.json"
@@ -39,7 +35,7 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
     rows = [["#", "id", "files", "input", *factor_names] + (["status"] if finished else [])]
     for n, spec in enumerate(design.stimuli, start=1):
         row = [str(n), spec.id, spec.stem + "." + design.video, spec.text]
-        row += [_show(spec.levels[k]) for k in factor_names]
+        row += [show(spec.levels[k]) for k in factor_names]
         if finished:
             row.append("finished" if finished[n - 1] else "to render")
         rows.append(row)
@@ -57,7 +53,7 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
         from stimuli.batch.tasks import groups
 
         lines.append(
-            f"{len(groups(design))} render(s): each degraded version is made from the render "
+            f"{len(groups(design.stimuli))} render(s): each degraded version is made from the render "
             "of its stimulus"
         )
     if finished is not None:
@@ -65,32 +61,13 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
     return lines
 
 
-def _show(value) -> str:
-    if isinstance(value, tuple):
-        return "x".join(map(str, value))
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
 def finished_flags(design: Design, out_dir: str | Path) -> list[bool]:
     """Which stimuli of ``design`` are finished in ``out_dir`` (read-only; no lock)."""
-    from stimuli.designs.stimulus import software_versions
+    from stimuli.designs.sidecar import software_versions
 
     folder = BatchFolder(out_dir)
-    hashes, _, _ = stimulus_hashes(design, software_versions())
-    return [folder.finished(s.id, h) for s, h in zip(design.stimuli, hashes, strict=True)]
-
-
-def _store(folder: BatchFolder, spec: StimulusSpec, input_hash: str, files: dict) -> list[str]:
-    """Check a worker's files against their own sidecar, then write them into place."""
-    sidecar_name = f"{spec.id}.json"
-    if sidecar_name not in files:
-        raise LipstimError(f"the worker returned no sidecar {sidecar_name}")
-    sidecar = json.loads(files[sidecar_name])
-    for name, digest in sidecar.get("sha256", {}).items():
-        if name not in files or hashlib.sha256(files[name]).hexdigest() != digest:
-            raise LipstimError(f"{name} arrived damaged or not at all (sha256 differs)")
-    info = {"text": spec.text, "levels": {k: _show(v) for k, v in spec.levels.items()}}
-    return sorted(folder.write_stimulus(spec.id, spec.stem, input_hash, files, info))
+    keys, _, _ = stimulus_keys(design.stimuli, software_versions())
+    return [folder.finished(s.id, k) for s, k in zip(design.stimuli, keys, strict=True)]
 
 
 def run_batch(
@@ -106,123 +83,60 @@ def run_batch(
     stdout: TextIO | None = None,
     on_result: Callable[[dict], None] | None = None,
 ) -> dict:
-    """Render ``design`` into ``out_dir``; returns the report (also in ``batch-report.json``).
+    """Render ``design`` into ``out_dir`` through the one runner
+    (:func:`stimuli.batch.runner.run_specs`); returns the report (also in
+    ``batch-report.json``).
 
     ``workers``: local worker processes (default: the CPU count, at most one per stimulus);
     ``dask``: a scheduler address or ``local:N`` instead; ``force``: render finished stimuli
     again; ``quiet``: no progress bar and no summary; ``on_result(outcome)`` is called after
     each stimulus is stored (benchmarks use it).
     """
-    from stimuli.designs.stimulus import software_versions
-
     stdout = stdout or sys.stdout
     out_dir = Path(out_dir)
-    if workers is not None and workers < 1:
-        raise LipstimError(f"--workers {workers}: give at least 1")
-    if dask is not None:
-        from stimuli.batch.cluster import parse_address
-
-        parse_address(dask)  # a bad address is an error before anything is written
-    out_dir.mkdir(parents=True, exist_ok=True)
-    folder = BatchFolder(out_dir)
-    started = time.perf_counter()
     started_at = datetime.now(UTC).isoformat(timespec="seconds")
-    with folder.lock():
-        folder.clean({s.folder for s in design.stimuli})
-        write_atomic(out_dir / DESIGN_COPY, design.raw)
-        versions = software_versions()
-        staging = None if dask else str(folder.staging)
-        hashes, found, digests = stimulus_hashes(design, versions)
-        outcomes: list[dict] = [
-            {"id": s.id, "stem": s.stem, "text": s.text, "levels": s.levels, "hash": h}
-            | _inputs(s, d)
-            for s, h, d in zip(design.stimuli, hashes, digests, strict=True)
-        ]
-        todo = set()
-        for i, spec in enumerate(design.stimuli):
-            if not force and folder.finished(spec.id, hashes[i]):
-                outcomes[i]["status"] = "skipped"
-            else:
-                outcomes[i]["status"] = "interrupted"  # until its result arrives
-                todo.add(i)
-        work = make_tasks(design, versions, todo, hashes, found, digests, folder, gl, staging)
-        tasks = [task for task, _ in work]
-        n_workers = min(workers or os.cpu_count() or 1, len(tasks))
-        backend = (
-            {"kind": "dask", "address": dask} if dask else {"kind": "local", "workers": n_workers}
-        )
-        bar = _bar(len(todo), quiet)
-        interrupted = False
-        results = None
-        renders = 0  # renders run (a degraded version reuses its stimulus's render)
-        try:
-            if not todo:
-                results = iter(())
-            elif dask:
-                from stimuli.batch.cluster import dask_results
+    reports = []
 
-                results = dask_results(tasks, dask)
-            else:
-                from stimuli.batch.pool import run_pool
+    def report(run: Run) -> None:  # still holding the lock, also after an interruption
+        hook = "not run (the batch was interrupted)"
+        if not run.interrupted:
+            hook = "not run (not every stimulus finished)"
+            if run.count("failed") == 0 and run.count("interrupted") == 0:
+                try:
+                    hook = run_trial_list_hook(
+                        out_dir, _sidecars(out_dir, design), design.trial_lists
+                    )
+                except Exception as exc:  # another module's code: report, never lose the report
+                    hook = f"failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
+        counts = {k: run.count(k) for k in ("rendered", "skipped", "failed", "interrupted")}
+        out = {
+            "format": REPORT_FORMAT,
+            "design": {"file": design.origin, "sha256": design.sha256, "name": design.name},
+            "out_dir": str(out_dir.resolve()),
+            "backend": run.backend,
+            "started": started_at,
+            "seconds": run.seconds,
+            "counts": counts,
+            "renders": run.renders,
+            "ok": counts["failed"] == 0
+            and counts["interrupted"] == 0
+            and not hook.startswith("failed"),
+            "trial_lists": hook,
+            "stimuli": [{k: _jsonable(v) for k, v in o.items()} for o in run.outcomes],
+        }
+        write_atomic(out_dir / REPORT_NAME, json.dumps(out, indent=1) + "\n")
+        reports.append(out)
 
-                results = run_pool(
-                    render_task, tasks, n_workers, start_method, env=worker_env(n_workers)
-                )
-            for j, result in results:
-                task, indices = work[j]
-                renders += result.get("source") == "rendered"
-                for i in indices:
-                    outcome = outcomes[i]
-                    _settle(folder, design.stimuli[i], hashes[i], task, result, outcome)
-                    if bar is not None:
-                        bar.update(1)
-                        failed = sum(o["status"] == "failed" for o in outcomes)
-                        if failed:
-                            bar.set_postfix(failed=failed)
-                    if on_result is not None:
-                        on_result(outcome)
-        except KeyboardInterrupt:
-            interrupted = True
-            raise
-        finally:
-            if hasattr(results, "close"):
-                results.close()  # stops the workers (or the cluster) before the lock goes
-            if bar is not None:
-                bar.close()
-            counts = {
-                k: sum(o["status"] == k for o in outcomes)
-                for k in ("rendered", "skipped", "failed", "interrupted")
-            }
-            hook = "not run (the batch was interrupted)"
-            if not interrupted:
-                hook = "not run (not every stimulus finished)"
-                if counts["failed"] == 0 and counts["interrupted"] == 0:
-                    try:
-                        hook = run_trial_list_hook(
-                            out_dir, _sidecars(out_dir, design), design.trial_lists
-                        )
-                    except Exception as exc:  # another module's code: report, never lose the report
-                        hook = f"failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
-            report = {
-                "format": REPORT_FORMAT,
-                "design": {"file": design.origin, "sha256": design.sha256, "name": design.name},
-                "out_dir": str(out_dir.resolve()),
-                "backend": backend,
-                "started": started_at,
-                "seconds": round(time.perf_counter() - started, 3),
-                "counts": counts,
-                "renders": renders,
-                "ok": counts["failed"] == 0
-                and counts["interrupted"] == 0
-                and not hook.startswith("failed"),
-                "trial_lists": hook,
-                "stimuli": [{k: _jsonable(v) for k, v in o.items()} for o in outcomes],
-            }
-            write_atomic(out_dir / REPORT_NAME, json.dumps(report, indent=1) + "\n")
+    run_specs(
+        design.stimuli, out_dir, workers=workers, dask=dask, gl=gl, force=force,
+        start_method=start_method, on_result=on_result,
+        on_locked=lambda folder: write_atomic(out_dir / DESIGN_COPY, design.raw),
+        on_end=report, outcome_extra=_inputs, bar=not quiet,
+    )  # fmt: skip
     if not quiet:
-        for line in summary_lines(report, design, out_dir):
+        for line in summary_lines(reports[0], design, out_dir):
             print(line, file=stdout)
-    return report
+    return reports[0]
 
 
 def _inputs(spec: StimulusSpec, digests: dict) -> dict:
@@ -239,31 +153,6 @@ def _inputs(spec: StimulusSpec, digests: dict) -> dict:
         if digests.get("files"):
             out["inputs"]["files"] = digests["files"]
     return out
-
-
-def _settle(folder, spec: StimulusSpec, input_hash: str, task, result: dict, outcome: dict):
-    """Store one stimulus of a task's result (or record its failure) in ``outcome``."""
-    member = result.get("members", {}).get(spec.id, result)
-    outcome.update(
-        seconds=member.get("seconds", result.get("seconds")), worker=result.get("worker")
-    )
-    if result.get("worker_crashes"):  # its first worker died; a fresh one made it
-        outcome["worker_crashes"] = result["worker_crashes"]
-    if spec.degradation:
-        outcome["degraded_from"] = {
-            "stem": task.source_stem or NOT_KEPT,
-            "video": result.get("source", "not made"),  # rendered in this task, or finished
-        }
-    if member.get("ok"):
-        try:
-            outcome["files"] = _store(folder, spec, input_hash, member["files"])
-            outcome["status"] = "rendered"
-        except (LipstimError, OSError, ValueError) as exc:
-            outcome.update(status="failed", error=f"writing its files: {exc}")
-    else:
-        outcome.update(status="failed", error=member.get("error"))
-        if member.get("traceback"):
-            outcome["traceback"] = member["traceback"]
 
 
 def _jsonable(value):
@@ -289,14 +178,6 @@ def _sidecars(out_dir: Path, design: Design) -> list[dict]:
         }
         out.append(sidecar)
     return out
-
-
-def _bar(total: int, quiet: bool):
-    if quiet or total == 0 or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="rendering", unit="stim", file=sys.stderr, smoothing=0.1)
 
 
 def summary_lines(report: dict, design: Design, out_dir: Path) -> list[str]:

@@ -16,7 +16,6 @@ produce the same bytes.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import socket
@@ -25,7 +24,6 @@ import time
 import traceback
 from dataclasses import dataclass
 from fractions import Fraction
-from importlib import resources
 from pathlib import Path
 
 from stimuli.designs.stimulus import Settings
@@ -41,6 +39,8 @@ class Member:
     hash: str  # the input hash its finished marker will record
     degradation: tuple = ()  # Specs applied to the rendered video; () for the stimulus itself
     condition: str | None = None  # the degradation level (its sidecar's condition)
+    annotation: dict | None = None  # records added to its sidecar (a set's ``design`` record)
+    copy: bool = False  # the rendered stimulus's files under this member's names
 
 
 @dataclass(frozen=True)
@@ -73,15 +73,6 @@ def worker_env(n_workers: int) -> dict[str, str]:
     return {}
 
 
-def face_digest(face: str) -> str:
-    """sha256 of a face table: a path, or the name of a face shipped in ``stimuli.face``."""
-    if "/" in face or face.endswith(".toml"):
-        data = Path(face).read_bytes()
-    else:
-        data = resources.files("stimuli.face").joinpath("data", f"{face}.toml").read_bytes()
-    return hashlib.sha256(data).hexdigest()
-
-
 def _memory() -> tuple[float, float]:
     """(current RSS, peak RSS) of this process in MiB."""
     import resource
@@ -103,6 +94,33 @@ def _collect(sidecar_path: Path) -> dict[str, bytes]:
     sidecar = json.loads(sidecar_path.read_bytes())
     names = [*sidecar.get("sha256", {}), sidecar_path.name]
     return {name: (folder / name).read_bytes() for name in names}
+
+
+def _renamed(files: dict[str, bytes], old: str, new: str) -> dict[str, bytes]:
+    """A stimulus's files (:func:`_collect`) under another stem: ``old`` -> ``new`` in every
+    name and in its sidecar's ``files`` and ``sha256`` records (a byte copy otherwise)."""
+    sidecar = json.loads(files[f"{old}.json"])
+
+    def rename(name: str) -> str:
+        if not name.startswith(old):
+            raise LipstimError(f"{name} does not start with its stimulus's name {old}")
+        return new + name[len(old) :]
+
+    sidecar["files"] = {k: rename(v) for k, v in sidecar["files"].items()}
+    sidecar["sha256"] = {rename(k): v for k, v in sidecar["sha256"].items()}
+    out = {rename(k): v for k, v in files.items() if k != f"{old}.json"}
+    out[f"{new}.json"] = (json.dumps(sidecar, indent=2, sort_keys=True) + "\n").encode()
+    return out
+
+
+def _annotated(files: dict[str, bytes], stimulus_id: str, annotation: dict | None) -> dict:
+    """``files`` with ``annotation``'s records set in the sidecar (written as the stages
+    write sidecars: sorted keys, two-space indent)."""
+    if not annotation:
+        return files
+    name = f"{stimulus_id}.json"
+    sidecar = json.loads(files[name]) | annotation
+    return {**files, name: (json.dumps(sidecar, indent=2, sort_keys=True) + "\n").encode()}
 
 
 def _no_partial_files(folder: Path) -> None:
@@ -165,6 +183,8 @@ def _face(task: Task, worker: dict, state: dict):
     faces = state.setdefault("faces", {})
     key = (task.settings.face, task.digests["face"])
     if key not in faces:
+        from stimuli.batch.key import face_digest
+
         if face_digest(task.settings.face) != task.digests["face"]:
             raise LipstimError(
                 f"face {task.settings.face} on worker {worker['host']} differs from the "
@@ -203,6 +223,7 @@ def _failure(exc: BaseException) -> dict:
         "ok": False,
         "error": " ".join(message.split()) or type(exc).__name__,
         "traceback": traceback.format_exc(),
+        "user_error": isinstance(exc, LipstimError),  # a bad input, not a bug
     }
 
 
@@ -227,16 +248,22 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
         source = root / f"{task.source_stem}.mp4" if task.source_stem else None
         source = source or tmp / "not-kept" / f"{task.id}.mp4"
         face = _face(task, worker, state)
+        report = state.get("on_frame")  # (name, done, total), when run in the caller's process
+        name = task.members[0].id + ".mp4"
+        progress = (lambda done, total: report(name, done, total)) if report else None
         if task.recipe is not None:  # a continuum step, spoken token or McGurk pair
-            speech = task.recipe.render(source, s, face)
+            speech = task.recipe.render(source, s, face, progress=progress)
         else:
-            render_stimulus(task.text, source, s, face=face)
+            render_stimulus(task.text, source, s, face=face, progress=progress)
             speech = None
         how = "rendered"
     sidecar_path = source.with_suffix(".json")
     for m in task.members:
         if not m.degradation:
-            results[m.id] = {"ok": True, "files": _collect(sidecar_path)}
+            files = _collect(sidecar_path)
+            if m.copy:
+                files = _renamed(files, source.stem, m.id)
+            results[m.id] = {"ok": True, "files": _annotated(files, m.id, m.annotation)}
             results[m.id]["seconds"] = round(time.perf_counter() - start, 3)
     audio = placed_audio(s, json.loads(sidecar_path.read_bytes()), speech)
     for m in task.members:
@@ -251,7 +278,8 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
                 audio=audio, audio_codec=s.audio_codec,
                 source_label=None if task.source_stem else NOT_KEPT,
             )  # fmt: skip
-            results[m.id] = {"ok": True, "files": _collect(out.with_suffix(".json"))}
+            files = _annotated(_collect(out.with_suffix(".json")), m.id, m.annotation)
+            results[m.id] = {"ok": True, "files": files}
         except Exception as exc:  # one failing degradation must not stop the others
             results[m.id] = _failure(exc)
         results[m.id]["seconds"] = round(time.perf_counter() - t0, 3)

@@ -6,7 +6,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from stimuli.cli.options import progress, render_options, settings, speech_source_options
+from stimuli.cli.options import (
+    render_options,
+    run_set,
+    runner_options,
+    settings,
+    speech_source_options,
+)
 from visemes.errors import LipstimError
 
 EPILOG = """\
@@ -78,20 +84,16 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="render every pair again (default: keep pairs already rendered with the same "
-        "tracks, audio, settings and software)",
-    )
+    runner_options(p, "pair")
     render_options(p)
     speech_source_options(p, "--source", "source", ("espeak", "mbrola", "recording"), "espeak")
     return {"mcgurk": _mcgurk}
 
 
 def _mcgurk(args) -> int:
+    from stimuli.batch.sets import mcgurk_specs
     from stimuli.cli.sets import set_summary, speech_source, validation_status
-    from stimuli.designs.mcgurk import plan_mcgurk, render_mcgurk
+    from stimuli.designs.mcgurk import plan_mcgurk
     from stimuli.designs.vcv_set import finish_set
 
     if args.lists < 0:
@@ -106,18 +108,12 @@ def _mcgurk(args) -> int:
         matrix=args.matrix,
         align=args.align,
     )
-    update, close = progress(args.quiet)
-    kept = []
-    try:
-        paths = render_mcgurk(
-            pairs, settings(args), source, visual_timing=args.visual_timing, on_frame=update,
-            force=args.force, on_skip=kept.append,
-        )  # fmt: skip
-    finally:
-        close()
+    specs = mcgurk_specs(pairs, settings(args), source, args.visual_timing)
+    run = run_set(specs, args.output, args)
+    paths = [p.out.with_suffix(".json") for p in pairs]
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
         congruent = sum(p.congruent for p in pairs)
-        set_summary(args.output, len(paths), report, kept=len(kept))
+        set_summary(args.output, len(paths), report, kept=run.count("skipped"))
         print(f"  {congruent} congruent, {len(pairs) - congruent} incongruent")
     return validation_status(args.output, report)

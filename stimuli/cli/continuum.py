@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from stimuli.cli.options import audio_options, progress, render_options, settings
+from stimuli.cli.options import audio_options, render_options, run_set, runner_options, settings
 from visemes.errors import LipstimError
 
 CONTINUUM_EPILOG = """\
@@ -82,12 +82,7 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="render every step again (default: keep steps already rendered with the same "
-        "tracks, settings and software)",
-    )
+    runner_options(p, "step")
     render_options(p)
 
     p = sub.add_parser(
@@ -110,6 +105,7 @@ def add_parsers(sub, common) -> dict:
     )
     render_options(p, method=False)  # the tracks are given
     audio_options(p)
+    runner_options(p, "video", workers=False)
     p.set_defaults(fps=None)
     for action in p._actions:
         if action.dest == "fps":
@@ -118,8 +114,9 @@ def add_parsers(sub, common) -> dict:
 
 
 def _continuum(args) -> int:
+    from stimuli.batch.sets import continuum_specs
     from stimuli.cli.sets import set_summary, validation_status
-    from stimuli.designs.continuum import finish_continuum, plan_continuum, render_continuum
+    from stimuli.designs.continuum import finish_continuum, plan_continuum, write_plan
 
     if args.lists < 0:
         raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
@@ -134,17 +131,13 @@ def _continuum(args) -> int:
         spacing=args.spacing,
         sweeps=args.sweep,
     )
-    update, close = progress(args.quiet)
-    kept = []
-    try:
-        paths = render_continuum(plan, on_frame=update, force=args.force, on_skip=kept.append)
-    finally:
-        close()
+    run = run_set(continuum_specs(plan), args.output, args)
+    paths = write_plan(plan)
     report = finish_continuum(plan, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
         axes = " x ".join(f"{ax.steps} {ax.kind} steps ({ax.spacing.name})" for ax in plan.axes)
         print(f"continuum {plan.stem}: {axes}; continuum.json")
-        set_summary(args.output, len(paths), report, kept=len(kept))
+        set_summary(args.output, len(paths), report, kept=run.count("skipped"))
     return validation_status(args.output, report)
 
 
@@ -152,35 +145,21 @@ def _render(args) -> int:
     import json
 
     from coarticulation.timebase import fps_string
-    from stimuli.designs.stimulus import render_stimulus
+    from stimuli.batch.recipes import TracksFile
+    from stimuli.batch.sets import check_mp4, utterance_spec
     from stimuli.designs.tracks_file import phonemes_from, read_tracks_file, with_phonemes
-    from stimuli.encode.files import sha256, write_atomic
+    from stimuli.encode.files import sha256
     from stimuli.face.loader import load_face
 
-    if args.output.suffix.lower() != ".mp4":
-        raise LipstimError(f"output '{args.output}' must end in .mp4")
-    face = load_face(args.face)
-    tracks = read_tracks_file(args.tracks, fps=args.fps, face=face)
+    check_mp4(args.output)
+    tracks = read_tracks_file(args.tracks, fps=args.fps, face=load_face(args.face))
     origin = "the tracks file" if tracks.segments else None
     if args.phonemes is not None:
         segments, origin = phonemes_from(args.phonemes, rate=args.rate)
         tracks = with_phonemes(tracks, segments, f"--phonemes {args.phonemes}")
     if args.fps is None:
         args.fps = fps_string(tracks.fps)
-    s = settings(args)
-    update, close = progress(args.quiet)
-    try:
-        sidecar = render_stimulus(
-            tracks,
-            args.output,
-            s,
-            face=face,
-            progress=(lambda d, t: update(args.output.name, d, t)) if update else None,
-            input_label=f"tracks {args.tracks.name}",
-        )
-    finally:
-        close()
-    sidecar["tracks_source"] = {
+    source = {
         "file": str(args.tracks),
         "sha256": sha256(args.tracks),
         "fps": fps_string(tracks.fps),
@@ -188,11 +167,15 @@ def _render(args) -> int:
         "channels": list(tracks.channels),
         "phonemes": origin,
     }
-    write_atomic(
-        args.output.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n"
-    )
+    recipe = TracksFile(tracks, f"tracks {args.tracks.name}")
+    spec = utterance_spec(recipe.label, args.output, settings(args), recipe=recipe,
+                          annotation={"tracks_source": source})  # fmt: skip
+    run = run_set([spec], args.output.parent, args)
+    sidecar = json.loads(args.output.with_suffix(".json").read_text(encoding="utf-8"))
     if not args.quiet:
         stem = args.output.with_suffix("")
-        print(f"wrote {args.output} ({sidecar['frame_count']} frames at {sidecar['fps']} fps)")
+        kept = " (kept: already rendered; --force renders it again)" if run.count("skipped") else ""
+        print(f"wrote {args.output} ({sidecar['frame_count']} frames at {sidecar['fps']} fps)"
+              + kept)  # fmt: skip
         print(f"      {stem}.json, {stem}.tracks.csv, {stem}.TextGrid")
     return 0

@@ -281,6 +281,46 @@ def settings(args):
     return s
 
 
+def runner_options(p: argparse.ArgumentParser, what: str, workers: bool = True) -> None:
+    """``--force`` (and ``--workers``): how a command's stimuli go through the one runner."""
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help=f"render every {what} again (default: keep each {what} already rendered with the "
+        "same render key: input, settings, face, audio and software)",
+    )
+    if not workers:
+        p.set_defaults(workers=1)
+        return
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="render in N worker processes (default 1: in this process, a progress bar per "
+        "stimulus)",
+    )
+
+
+def run_set(specs, out_dir, args):
+    """Render ``specs`` into ``out_dir`` through the one runner
+    (:func:`stimuli.batch.runner.run_specs`) with the command's ``--force``, ``--workers``
+    and ``--gl``, frame progress unless ``--quiet``; a failed stimulus is an error after the
+    others are written.  Returns the :class:`~stimuli.batch.runner.Run`."""
+    from stimuli.batch.runner import run_specs
+
+    update, close = progress(args.quiet)
+    try:
+        run = run_specs(
+            specs, out_dir, workers=args.workers, force=getattr(args, "force", False),
+            gl=args.gl, on_frame=update,
+        )  # fmt: skip
+    finally:
+        close()
+    run.raise_failed()
+    return run
+
+
 def progress(quiet: bool):
     """A frame-progress callback drawing a tqdm bar on a terminal, else None."""
     if quiet or not sys.stderr.isatty():

@@ -7,7 +7,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from stimuli.cli.options import progress, render_options, settings, speech_source_options
+from stimuli.cli.options import (
+    progress,
+    render_options,
+    run_set,
+    runner_options,
+    settings,
+    speech_source_options,
+)
 from visemes.errors import LipstimError
 
 
@@ -58,12 +65,7 @@ def add_parsers(sub, common) -> dict:
         "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
     )
     p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="render every token again (default: keep tokens already rendered with the same "
-        "settings, inputs and software)",
-    )
+    runner_options(p, "token")
     render_options(p)
     speech_source_options(
         p, "--audio", "audio_source", ("none", "espeak", "mbrola", "recording"), "none"
@@ -155,28 +157,18 @@ def _degradations_help() -> str:
 
 
 def _vcv(args) -> int:
-    from stimuli.designs.vcv_set import finish_set, plan_vcv_set, render_vcv_set
+    from stimuli.batch.sets import vcv_specs
+    from stimuli.designs.vcv_set import finish_set, plan_vcv_set
 
     if args.lists < 0:
         raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
     source = speech_source(args.audio_source, args.voice, args.recordings)
     tokens = plan_vcv_set(args.consonants, args.vowels, args.output, args.repetitions, args.jitter)
-    update, close = progress(args.quiet)
-    kept = []
-    try:
-        paths = render_vcv_set(
-            tokens,
-            settings(args),
-            on_frame=update,
-            audio=source,
-            force=args.force,
-            on_skip=kept.append,
-        )
-    finally:
-        close()
+    run = run_set(vcv_specs(tokens, settings(args), source), args.output, args)
+    paths = [t.out.with_suffix(".json") for t in tokens]
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
-        set_summary(args.output, len(paths), report, kept=len(kept))
+        set_summary(args.output, len(paths), report, kept=run.count("skipped"))
     return validation_status(args.output, report)
 
 

@@ -15,6 +15,8 @@ from stimuli.cli.options import (
     method_option,
     progress,
     render_options,
+    run_set,
+    runner_options,
     settings,
 )
 from visemes.errors import LipstimError
@@ -107,6 +109,7 @@ def add_parsers(sub, common) -> dict:
     g.add_argument("--segments", type=Path, help="timing from a CSV or JSON segment list")
     render_options(p)
     audio_options(p)
+    runner_options(p, "video", workers=False)
 
     p = sub.add_parser(
         "demo",
@@ -124,6 +127,7 @@ def add_parsers(sub, common) -> dict:
     )
     p.add_argument("--vowels", default="a", help="comma-separated shorthand vowels (default a)")
     render_options(p)
+    runner_options(p, "token")
 
     p = sub.add_parser(
         "phonemes",
@@ -215,21 +219,25 @@ def _plain_say(args) -> bool:
 
 
 def _say(args) -> int:
-    from stimuli.batch.local import run_jobs
-    from stimuli.designs.vcv import Job
+    from stimuli.batch.sets import utterance_spec
 
     _check_timing_flags(args)
-    update, close = progress(args.quiet)
-    try:
-        if _plain_say(args):
-            (sidecar,) = run_jobs([Job(args.input, args.output)], settings(args), on_frame=update)
-        else:
+    kept = False
+    if _plain_say(args):
+        spec = utterance_spec(args.input, args.output, settings(args))
+        kept = run_set([spec], args.output.parent, args).count("skipped") == 1
+        sidecar = json.loads(args.output.with_suffix(".json").read_text(encoding="utf-8"))
+    else:
+        update, close = progress(args.quiet)
+        try:
             sidecar = _say_timed(args, update)
-    finally:
-        close()
+        finally:
+            close()
     if not args.quiet:
         stem = args.output.with_suffix("")
-        print(f"wrote {args.output} ({sidecar['frame_count']} frames at {sidecar['fps']} fps)")
+        again = " (kept: already rendered; --force renders it again)" if kept else ""
+        frames = f"{sidecar['frame_count']} frames at {sidecar['fps']} fps"
+        print(f"wrote {args.output} ({frames}){again}")
         print(f"      {stem}.json, {stem}.tracks.csv, {stem}.TextGrid")
         files = sidecar["files"]
         if "webm" in files:
@@ -299,15 +307,13 @@ def _say_timed(args, update) -> dict:
 
 
 def _demo(args) -> int:
-    from stimuli.batch.local import run_jobs
+    from stimuli.batch.sets import utterance_spec
     from stimuli.designs.vcv import vcv_jobs
 
     jobs = vcv_jobs(args.consonants.split(","), args.vowels.split(","), args.output)
-    update, close = progress(args.quiet)
-    try:
-        sidecars = run_jobs(jobs, settings(args), on_frame=update)
-    finally:
-        close()
+    s = settings(args)
+    run_set([utterance_spec(job.text, job.out, s) for job in jobs], args.output, args)
+    sidecars = [json.loads(j.out.with_suffix(".json").read_text("utf-8")) for j in jobs]
     if not args.quiet:
         print(f"demo set written to {args.output.resolve()}/")
         for job, sc in zip(jobs, sidecars, strict=True):

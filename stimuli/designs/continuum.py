@@ -1,8 +1,9 @@
 """A graded articulatory continuum in one folder: plan the steps, render each, then trial lists,
 review pages and validation.
 
-``lipstim continuum b d --context a_a --steps 7 -o DIR`` is :func:`plan_continuum` +
-:func:`render_continuum` + :func:`finish_continuum`.  How a step's tracks are made (time-aligned
+``lipstim continuum b d --context a_a --steps 7 -o DIR`` is :func:`plan_continuum`, then
+:func:`stimuli.batch.sets.continuum_specs` run by the one runner (each step rendered by
+:func:`render_step`), then :func:`write_plan` + :func:`finish_continuum`.  How a step's tracks are made (time-aligned
 blending in track space, sweeps) is in :mod:`stimuli.designs.continuum_tracks`; where the steps
 lie (linear, or equal steps of a measured metric) in :mod:`stimuli.designs.continuum_spacing`.
 
@@ -35,9 +36,9 @@ is not a pure token.
 shares one schedule, keyed by the continuum's stem (:func:`coarticulation.blinks.shared_key`),
 so the blinks do not change where the steps' phoneme labels do (at alpha 0.5).
 
-**Rerunning resumes** (:mod:`stimuli.designs.resume`): each step's sidecar records a render
-key over its tracks, design record, settings, face and software; a rerun keeps every step
-whose key and file checksums match and renders the rest (``force`` renders all again).
+**Rerunning resumes** (:mod:`stimuli.batch.key`): a step's render key covers the plan's
+endpoints, axes and alphas, the step, the settings, face and software; a rerun keeps every
+step finished with the same key and intact files and renders the rest.
 """
 
 from __future__ import annotations
@@ -387,7 +388,7 @@ def design_record(plan: Continuum, step: Step) -> dict:
     }
 
 
-def _input_label(plan: Continuum, step: Step) -> str:
+def input_label(plan: Continuum, step: Step) -> str:
     parts = []
     if plan.second is not None:
         parts.append(f"{plan.text(plan.first)} -> {plan.text(plan.second)} alpha {step.alpha!r}")
@@ -398,33 +399,6 @@ def _input_label(plan: Continuum, step: Step) -> str:
 
 
 # --- rendering ------------------------------------------------------------------------------
-RESUME_COVERS = ("input", "design", "tracks", "settings",
-                 "face (name, origin, geometry, colours, landmarks, rig, its table)",
-                 "software versions")  # fmt: skip
-
-
-def step_key(
-    plan: Continuum, step: Step, settings: Settings, face_part: dict, versions: dict
-) -> str:
-    """The render key (:mod:`stimuli.designs.resume`) of ``step`` rendered with ``settings``,
-    the face ``face_part`` (:func:`~stimuli.designs.resume.face_record`) and the software
-    ``versions``: what the step's files depend on, its tracks included."""
-    from stimuli.designs.resume import FORMAT as RESUME_FORMAT
-    from stimuli.designs.resume import render_key, tracks_digest
-    from stimuli.designs.sidecar import settings_record
-
-    return render_key(
-        {
-            "format": RESUME_FORMAT,
-            "set": "continuum",
-            "input": _input_label(plan, step),
-            "design": design_record(plan, step),
-            "tracks": tracks_digest(step_tracks(plan, step)),
-            "settings": settings_record(settings),
-            "face": face_part,
-            "software": versions,
-        }
-    )
 
 
 def render_step(
@@ -434,63 +408,32 @@ def render_step(
     settings: Settings,
     face,
     progress: Callable[[int, int], None] | None = None,
-    resume_key: str | None = None,
 ) -> dict:
     """Render one planned step to ``out`` (``.mp4``, with its sidecar, tracks and TextGrid)
-    and annotate its sidecar with the ``continuum`` and ``design`` records (and a ``resume``
-    record for ``resume_key``); returns the sidecar.  ``settings`` must make the plan's tracks
+    and annotate its sidecar with the ``continuum`` and ``design`` records; returns the
+    sidecar.  ``settings`` must make the plan's tracks
     (its fps); the rest (view, size, audio ...) is this stimulus's own (``lipstim batch``
     renders each step with the settings of its design row)."""
-    from stimuli.designs.resume import resume_record
-
     out = Path(out)
     sidecar = render_stimulus(
         step_tracks(plan, step), out, settings, face=face, progress=progress,
-        input_label=_input_label(plan, step), blink_set=f"continuum {plan.stem}",
+        input_label=input_label(plan, step), blink_set=f"continuum {plan.stem}",
     )  # fmt: skip
     lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
     sidecar["continuum"] = step_record(plan, step, face, lead_in_s)
     sidecar["design"] = design_record(plan, step)
-    if resume_key is not None:
-        sidecar["resume"] = resume_record(resume_key, RESUME_COVERS)
     write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
     return sidecar
 
 
-def render_continuum(
-    plan: Continuum,
-    on_frame: Callable[[str, int, int], None] | None = None,
-    force: bool = False,
-    on_skip: Callable[[str], None] | None = None,
-) -> list[Path]:
-    """Render every step (NAME.mp4, .json, .tracks.csv, .TextGrid), annotate its sidecar and
-    write ``continuum.json``; returns the sidecar paths in step order.
-
-    A step already finished with the same render key (:func:`step_key`) and intact files is
-    kept as it is (``on_skip(name)`` is called); ``force`` renders every step again."""
-    from stimuli.designs.resume import face_record, finished
-    from stimuli.designs.sidecar import software_versions
-    from stimuli.face.loader import load_face
-
-    s = plan.settings
-    face = load_face(s.face)
-    face_part, versions = face_record(face, s), software_versions()
+def write_plan(plan: Continuum) -> list[Path]:
+    """Write ``continuum.json`` (the plan, and each rendered step's frame count and what the
+    face measures at its release, read from its sidecar); returns the sidecar paths in step
+    order."""
     paths, summary = [], []
     for step in plan.steps:
-
-        def progress(done, total, name=step.out.name):
-            if on_frame:
-                on_frame(name, done, total)
-
         path = step.out.with_suffix(".json")
-        key = step_key(plan, step, s, face_part, versions)
-        if not force and finished(path, key):
-            sidecar = json.loads(path.read_text(encoding="utf-8"))
-            if on_skip:
-                on_skip(step.out.name)
-        else:
-            sidecar = render_step(plan, step, step.out, s, face=face, progress=progress,
-                                  resume_key=key)  # fmt: skip
+        sidecar = json.loads(path.read_text(encoding="utf-8"))
         record = sidecar["continuum"]
         paths.append(path)
         summary.append(

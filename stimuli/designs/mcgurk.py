@@ -2,7 +2,8 @@
 stated audio-video offsets.
 
 ``lipstim mcgurk --visual g --audio b --context a_a --offsets-ms -100,0,100 -o DIR`` is
-:func:`plan_mcgurk` + :func:`render_mcgurk` + :func:`stimuli.designs.vcv_set.finish_set`.
+:func:`plan_mcgurk`, then :func:`stimuli.batch.sets.mcgurk_specs` run by the one runner
+(each pair rendered by :func:`render_pair`), then :func:`stimuli.designs.vcv_set.finish_set`.
 
 **Video.** The visual token's tracks.  ``visual_timing="source"`` (default) times them by
 the visual token's own speech from the same source (espeak-ng's synthesis of /aga/, or
@@ -31,10 +32,9 @@ samples were trimmed.
 ``_onset`` added for onset alignment (``V-aga_A-aba_+0ms_onset.mp4``).  Offsets are written
 with their sign and without trailing zeros (``-12.5ms``).
 
-**Rerunning resumes** (:mod:`stimuli.designs.resume`): each pair's sidecar records a render
-key over the visual tracks, the placed audio's samples, the pair and offset, the speech
-records, settings, face and software; a rerun keeps every pair whose key and file checksums
-match and renders the rest (``force`` renders all again).
+**Rerunning resumes** (:mod:`stimuli.batch.key`): a pair's render key covers the pair and
+offset, its speech source and engine, settings, face and software; a rerun keeps every pair
+finished with the same key and intact files and renders the rest.
 """
 
 from __future__ import annotations
@@ -305,137 +305,63 @@ def prepare_mcgurk(
     return Prepared(speech, tracks, timing, placements, visual_timing)
 
 
-RESUME_COVERS = ("pair (visual, audio, context, offset, alignment)", "visual tracks",
-                 "placed audio samples", "speech records", "settings",
-                 "face (name, origin, geometry, colours, landmarks, rig, its table)",
-                 "software versions")  # fmt: skip
+def render_pair(
+    p: Pair, index: int, prepared: Prepared, settings: Settings, source: AudioSource, face,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:  # fmt: skip
+    """Render pair ``p`` (the ``index``-th of ``prepared``, :func:`prepare_mcgurk`) to
+    ``p.out``: the visual token's video with the audio token's speech placed anchor on anchor
+    plus the offset, and the sidecar's ``design``, ``timing`` and ``audio`` records; returns
+    the sidecar."""
+    from stimuli.designs.sidecar import update_sidecar
 
-
-PAIR_KEY_FIELDS = ("visual", "audio", "before", "after", "offset_ms", "align")
-
-
-def pair_key(
-    p: Pair, place: Placement, prepared: Prepared, settings: Settings, source_name: str,
-    face_part: dict, versions: dict,
-) -> str:  # fmt: skip
-    """The render key (:mod:`stimuli.designs.resume`) of pair ``p``, placed at ``place``,
-    with the tracks and speech of ``prepared`` and ``settings`` (before its audio is set),
-    speech from ``source_name``, the face ``face_part`` and the software ``versions``."""
-    from stimuli.designs.resume import FORMAT as RESUME_FORMAT
-    from stimuli.designs.resume import audio_digest, render_key, speech_record, tracks_digest
-    from stimuli.designs.sidecar import settings_record
-
-    return render_key(
-        {
-            "format": RESUME_FORMAT,
-            "set": "mcgurk",
-            "pair": {k: getattr(p, k) for k in PAIR_KEY_FIELDS} | {"name": p.name},
-            "visual_timing": prepared.visual_timing,
-            "tracks": tracks_digest(prepared.tracks[p.visual]),
-            "placed_audio": audio_digest(place.audio),
-            "placement": place.record(),
-            "speech": {
-                "source": source_name,
-                "visual": speech_record(prepared.speech[p.visual]),
-                "audio": speech_record(prepared.speech[p.audio]),
-            },
-            "settings": settings_record(settings),
-            "face": face_part,
-            "software": versions,
-        }
-    )
-
-
-def render_mcgurk(
-    pairs: Sequence[Pair],
-    settings: Settings,
-    source: AudioSource,
-    visual_timing: str = "source",
-    on_frame: Callable[[str, int, int], None] | None = None,
-    prepared: Prepared | None = None,
-    face=None,
-    force: bool = False,
-    on_skip: Callable[[str], None] | None = None,
-) -> list[Path]:
-    """Render every pair; returns the sidecar paths in order.
-
-    All speech is made (or read) and every placement checked before the first render
-    (:func:`prepare_mcgurk`; pass ``prepared`` to reuse one), so a missing recording or an
-    offset that would cut speech fails at once.  ``face``: an already loaded face.  A pair
-    already finished with the same render key (:func:`pair_key`) and intact files is kept
-    as it is (``on_skip(name)`` is called); ``force`` renders every pair again."""
-    from stimuli.designs.resume import face_record, finished, resume_record
-    from stimuli.designs.sidecar import software_versions, update_sidecar
-    from stimuli.face.loader import load_face
-
-    if prepared is None:
-        prepared = prepare_mcgurk(pairs, settings, source, visual_timing)
-    visual_timing = prepared.visual_timing
     speech, tracks, timing = prepared.speech, prepared.tracks, prepared.timing
-    placements = prepared.placements
-    face = face or load_face(settings.face)
-    face_part, versions = face_record(face, settings), software_versions()
-    paths = []
-    for p, place in zip(pairs, placements, strict=True):
-        key = pair_key(p, place, prepared, settings, source.name, face_part, versions)
-        if not force and finished(p.out.with_suffix(".json"), key):
-            if on_skip:
-                on_skip(p.out.name)
-            paths.append(p.out.with_suffix(".json"))
-            continue
-        s = replace(settings, audio=place.audio, audio_offset_ms=p.offset_ms)
-
-        def progress(done, total, name=p.out.name):
-            if on_frame:
-                on_frame(name, done, total)
-
-        label = f"visual {p.visual}, audio {p.audio}"
-        sidecar = render_stimulus(
-            tracks[p.visual], p.out, s, face=face, progress=progress, input_label=label
-        )
-        trimmed = sidecar["audio"]["trimmed_at_start_samples"] + max(0, -place.shift_samples)
-        design = {
-            "set": "mcgurk",
-            "token": p.name,
-            "visual": token_name(p.visual),
-            "audio": token_name(p.audio),
-            "visual_consonant": p.visual_consonant,
-            "audio_consonant": p.audio_consonant,
-            "consonant": p.audio_consonant,
-            "vowel": p.before if p.before == p.after else f"{p.before}_{p.after}",
-            "context": f"{p.before}_{p.after}",
-            "congruent": p.congruent,
-            "offset_ms": p.offset_ms,
-            "offset_sign": "positive: audio later than video; negative: audio first",
-            "align": p.align,
-            "visual_timing": visual_timing,
-            "anchor": {
-                **place.record(),
-                "video_method": "end of the visual consonant in the tracks"
-                if p.align == "release"
-                else "start of the visual consonant in the tracks",
-                "audio_method": speech[p.audio].record["anchors"]["method"],
-            },
-            "alignment": {
-                "rate_hz": OUTPUT_RATE,
-                "shift_samples": place.shift_samples,
-                "shift_exact_samples": round(float(place.shift_exact), 6),
-                "resampled_from_hz": speech[p.audio].audio.rate,
-                "trimmed_silence_samples": int(trimmed),
-                "trimmed_at_end_samples": sidecar["audio"]["trimmed_at_end_samples"],
-                "policy": "silence outside the video is trimmed; speech never is (an error)",
-            },
-            "repetition": 1,
-            "repetitions": 1,
-        }
-        update_sidecar(
-            p.out.with_suffix(".json"),
-            {
-                "design": design,
-                "timing": timing[p.visual],
-                "audio": {"source": source.name, "speech": speech[p.audio].record},
-                "resume": resume_record(key, RESUME_COVERS),
-            },
-        )
-        paths.append(p.out.with_suffix(".json"))
-    return paths
+    place = prepared.placements[index]
+    s = replace(settings, audio=place.audio, audio_offset_ms=p.offset_ms)
+    label = f"visual {p.visual}, audio {p.audio}"
+    sidecar = render_stimulus(
+        tracks[p.visual], p.out, s, face=face, progress=progress, input_label=label
+    )
+    trimmed = sidecar["audio"]["trimmed_at_start_samples"] + max(0, -place.shift_samples)
+    design = {
+        "set": "mcgurk",
+        "token": p.name,
+        "visual": token_name(p.visual),
+        "audio": token_name(p.audio),
+        "visual_consonant": p.visual_consonant,
+        "audio_consonant": p.audio_consonant,
+        "consonant": p.audio_consonant,
+        "vowel": p.before if p.before == p.after else f"{p.before}_{p.after}",
+        "context": f"{p.before}_{p.after}",
+        "congruent": p.congruent,
+        "offset_ms": p.offset_ms,
+        "offset_sign": "positive: audio later than video; negative: audio first",
+        "align": p.align,
+        "visual_timing": prepared.visual_timing,
+        "anchor": {
+            **place.record(),
+            "video_method": "end of the visual consonant in the tracks"
+            if p.align == "release"
+            else "start of the visual consonant in the tracks",
+            "audio_method": speech[p.audio].record["anchors"]["method"],
+        },
+        "alignment": {
+            "rate_hz": OUTPUT_RATE,
+            "shift_samples": place.shift_samples,
+            "shift_exact_samples": round(float(place.shift_exact), 6),
+            "resampled_from_hz": speech[p.audio].audio.rate,
+            "trimmed_silence_samples": int(trimmed),
+            "trimmed_at_end_samples": sidecar["audio"]["trimmed_at_end_samples"],
+            "policy": "silence outside the video is trimmed; speech never is (an error)",
+        },
+        "repetition": 1,
+        "repetitions": 1,
+    }
+    return update_sidecar(
+        p.out.with_suffix(".json"),
+        {
+            "design": design,
+            "timing": timing[p.visual],
+            "audio": {"source": source.name, "speech": speech[p.audio].record},
+        },
+    )
