@@ -72,11 +72,12 @@ def stimulus_keys(
 
 
 def source_files(folder: BatchFolder, spec: StimulusSpec) -> dict[str, bytes]:
-    """A finished undegraded stimulus's files as its sidecar lists them, with the sidecar, by
-    name (what a degradation or a copy reads), from the output folder."""
+    """A finished undegraded stimulus's files (video, WebM, tracks, TextGrid, audio: its
+    sidecar's ``files``, not its frames), with the sidecar, by name (what a degradation or a
+    copy reads), from the output folder."""
     sidecar_path = folder.target(f"{spec.stem}.json")
     sidecar = json.loads(sidecar_path.read_bytes())
-    names = list(sidecar.get("sha256", {}))
+    names = list(sidecar["files"].values())
     return {n: (sidecar_path.parent / n).read_bytes() for n in [*names, sidecar_path.name]}
 
 

@@ -240,6 +240,7 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
         source = root / f"{task.source_stem}.mp4"
         source.parent.mkdir(parents=True, exist_ok=True)
         for name, data in task.source_files.items():
+            (source.parent / name).parent.mkdir(parents=True, exist_ok=True)
             (source.parent / name).write_bytes(data)
         how = "finished"
         needs_audio = any(m.degradation for m in task.members)
