@@ -14,7 +14,9 @@ command that makes the same stimulus alone, so a batch stimulus is that command'
 * :class:`McGurk`: :func:`stimuli.designs.mcgurk.prepare_mcgurk` and
   :func:`~stimuli.designs.mcgurk.render_pair` (as ``lipstim mcgurk``): the visual token's
   video with the audio token's speech, anchor on anchor, plus the offset;
-* :class:`TracksFile`: a tracks file's tracks, as ``lipstim render TRACKS``.
+* :class:`TracksFile`: a tracks file's tracks, as ``lipstim render TRACKS``;
+* :class:`Timed`: an input with its own timing (espeak-ng's, a TextGrid's, a segment
+  list's) and the speech it came with, as ``lipstim say --timing espeak`` or ``--textgrid``.
 
 :meth:`record` is what the input hash covers (with the sha256 of :meth:`input_files`);
 :meth:`render` and :meth:`audio` return the audio before placement
@@ -272,3 +274,51 @@ class TracksFile:
 
     def audio(self, settings):
         return None
+
+
+@dataclass(frozen=True)
+class Timed:
+    """An input timed by segments that came with it (``lipstim say`` with ``--timing
+    espeak``, ``--textgrid`` or ``--segments``): the segments (s), the sidecar's ``input``
+    label and ``timing`` record, and the speech they came with (an
+    :class:`~stimuli.encode.audio.Audio`, or None) with its sidecar ``audio`` record."""
+
+    label: str
+    segments: tuple
+    timing: dict
+    sound: object = None  # Audio (not "speech": that names a checked source)
+    audio_record: dict | None = None
+
+    kind = "timed"
+
+    def record(self) -> dict:
+        import dataclasses
+
+        from stimuli.batch.legacy import audio_digest
+
+        return {
+            "kind": self.kind,
+            "label": self.label,
+            "segments": [dataclasses.asdict(seg) for seg in self.segments],
+            "timing": self.timing,
+            "speech": audio_digest(self.sound),
+            "audio_record": self.audio_record,
+        }
+
+    def input_files(self) -> tuple[str, ...]:
+        return ()
+
+    def check(self, host: str) -> None:
+        return None
+
+    def render(self, out: Path, settings, face, progress=None):
+        from stimuli.designs.spoken import render_timed
+
+        render_timed(
+            self.label, list(self.segments), out, settings, timing=self.timing,
+            audio=self.sound, audio_record=self.audio_record, face=face, progress=progress,
+        )  # fmt: skip
+        return self.sound
+
+    def audio(self, settings):
+        return self.sound

@@ -121,6 +121,7 @@ def mcgurk_specs(pairs, settings: Settings, source, visual_timing: str = "source
         recipe = McGurk(p, speech, prepared.visual_timing)
         label = f"visual {p.visual}, audio {p.audio}"
         levels = {"visual": p.visual, "audio": p.audio, "offset_ms": p.offset_ms}
-        specs.append(StimulusSpec(p.out.stem, "", label, levels, settings, recipe=recipe,
+        s = replace(settings, audio_offset_ms=p.offset_ms)  # as a design's row has it
+        specs.append(StimulusSpec(p.out.stem, "", label, levels, s, recipe=recipe,
                                   legacy=old_key))  # fmt: skip
     return specs

@@ -266,7 +266,8 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
                 files = _renamed(files, source.stem, m.id)
             results[m.id] = {"ok": True, "files": _annotated(files, m.id, m.annotation)}
             results[m.id]["seconds"] = round(time.perf_counter() - start, 3)
-    audio = placed_audio(s, json.loads(sidecar_path.read_bytes()), speech)
+    degraded = any(m.degradation for m in task.members)
+    audio = placed_audio(s, json.loads(sidecar_path.read_bytes()), speech) if degraded else None
     for m in task.members:
         if not m.degradation:
             continue

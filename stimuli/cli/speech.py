@@ -13,7 +13,6 @@ from stimuli.cli.options import (
     audio_options,
     face_option,
     method_option,
-    progress,
     render_options,
     run_set,
     runner_options,
@@ -222,17 +221,13 @@ def _say(args) -> int:
     from stimuli.batch.sets import utterance_spec
 
     _check_timing_flags(args)
-    kept = False
     if _plain_say(args):
         spec = utterance_spec(args.input, args.output, settings(args))
-        kept = run_set([spec], args.output.parent, args).count("skipped") == 1
-        sidecar = json.loads(args.output.with_suffix(".json").read_text(encoding="utf-8"))
     else:
-        update, close = progress(args.quiet)
-        try:
-            sidecar = _say_timed(args, update)
-        finally:
-            close()
+        recipe = _timed_recipe(args)
+        spec = utterance_spec(recipe.label, args.output, settings(args), recipe=recipe)
+    kept = run_set([spec], args.output.parent, args).count("skipped") == 1
+    sidecar = json.loads(args.output.with_suffix(".json").read_text(encoding="utf-8"))
     if not args.quiet:
         stem = args.output.with_suffix("")
         again = " (kept: already rendered; --force renders it again)" if kept else ""
@@ -267,11 +262,12 @@ def _check_timing_flags(args) -> None:
         raise LipstimError("--voice needs --timing espeak or --g2p espeak")
 
 
-def _say_timed(args, update) -> dict:
-    """``say`` with the timing options: segments from :func:`visemes.parse.timed_segments`,
-    tracks from them, and the audio they came with (espeak-ng's, or ``--audio``)."""
+def _timed_recipe(args):
+    """``say`` with the timing options: segments from :func:`visemes.parse.timed_segments`
+    and the audio they came with (espeak-ng's, or ``--audio``), as a
+    :class:`~stimuli.batch.recipes.Timed` recipe."""
+    from stimuli.batch.recipes import Timed
     from stimuli.designs.speech_audio import retime_stops, retimed_record
-    from stimuli.designs.spoken import render_timed
     from stimuli.encode.audio import Audio, read_wav
     from stimuli.encode.files import sha256
 
@@ -296,14 +292,7 @@ def _say_timed(args, update) -> dict:
         timing["retimed_stops"] = retimed_record(timed.segments, found)
     label = args.input if args.input is not None else str(args.textgrid or args.segments)
 
-    def progress(done, total):
-        if update:
-            update(args.output.name, done, total)
-
-    return render_timed(
-        label, segments, args.output, settings(args), timing=timing, audio=audio,
-        audio_record=audio_record, progress=progress,
-    )  # fmt: skip
+    return Timed(label, tuple(segments), timing, audio, audio_record)
 
 
 def _demo(args) -> int:
