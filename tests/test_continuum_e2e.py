@@ -99,8 +99,8 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
     assert proc.returncode == 0, proc.stderr
     assert "rendered 0, kept 4 already rendered" in proc.stdout
     assert _stamp(folder, NAMES) == before  # untouched: same mtime_ns and bytes
-    key = json.loads((folder / "aba-ada_s2.json").read_text())["resume"]
-    assert len(key["key"]) == 64 and "tracks" in key["covers"]
+    marker = json.loads((folder / ".lipstim-batch" / "done" / "aba-ada_s2.json").read_text())
+    assert len(marker["hash"]) == 64 and "aba-ada_s2.mp4" in marker["files"]
     # An interrupted run: step 3's video never made it.  Only step 3 renders, to the same bytes.
     (folder / "aba-ada_s3.mp4").unlink()
     proc = run_lipstim(*args)
@@ -117,8 +117,9 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
     changed = _stamp(folder, NAMES)
     assert all(changed[n + ".mp4"][0] != after[n + ".mp4"][0] for n in NAMES)
     proc = run_lipstim(*args[:-2], "--crf", "20", "--force", "-o", folder)
-    assert "kept" not in proc.stdout
-    assert all(_stamp(folder, NAMES)[n + ".mp4"][0] != changed[n + ".mp4"][0] for n in NAMES)
+    assert proc.returncode == 0 and "kept" not in proc.stdout
+    # rendered again, to the same bytes: files holding them already are left alone
+    assert _stamp(folder, NAMES) == changed
 
 
 def test_endpoints_are_byte_for_byte_lipstim_tracks(one_d, tmp_path):

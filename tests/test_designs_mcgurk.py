@@ -95,7 +95,7 @@ def test_a_rerun_keeps_finished_pairs_and_renders_only_what_is_missing(offsets, 
     assert "rendered 0, kept 2" in proc.stdout
     proc = run_lipstim(*args, "--force")
     assert proc.returncode == 0 and "kept" not in proc.stdout
-    assert all(stamp()[n + ".mp4"][0] != after[n + ".mp4"][0] for n in names)
+    assert stamp() == after  # rendered again to the same bytes, which are left alone
 
 
 def test_offsets_names_and_sidecars(offsets):
@@ -248,7 +248,9 @@ def test_onset_alignment_with_a_lead_in(tmp_path):
 
 
 def test_speech_is_never_cut_the_error_says_the_lead_in_that_fits(tmp_path):
-    from stimuli.designs.mcgurk import plan_mcgurk, render_mcgurk
+    from stimuli.batch.runner import run_specs
+    from stimuli.batch.sets import mcgurk_specs
+    from stimuli.designs.mcgurk import plan_mcgurk
     from stimuli.designs.speech_audio import audio_source, speech_audio
     from stimuli.designs.stimulus import Settings
 
@@ -262,10 +264,11 @@ def test_speech_is_never_cut_the_error_says_the_lead_in_that_fits(tmp_path):
     with pytest.raises(
         Exception, match=rf"start {1000 * gap:.1f} ms before the first frame.*--lead-in-ms {need} "
     ):
-        render_mcgurk(pairs, settings, audio_source("espeak"))
+        mcgurk_specs(pairs, settings, audio_source("espeak"))  # checked before any render
     assert list(tmp_path.iterdir()) == []  # nothing rendered
-    (path,) = render_mcgurk(pairs, Settings(size=(64, 48), audio_codec="flac", lead_in_ms=need),
-                            audio_source("espeak"))  # fmt: skip
+    fits = Settings(size=(64, 48), audio_codec="flac", lead_in_ms=need)
+    run_specs(mcgurk_specs(pairs, fits, audio_source("espeak")), tmp_path).raise_failed()
+    path = pairs[0].out.with_suffix(".json")
     sc = json.loads(path.read_text())
     assert sc["design"]["alignment"]["trimmed_silence_samples"] > 0
     y, _, _ = decode_audio(path.with_suffix(".mp4"))

@@ -72,7 +72,10 @@ class BatchFolder:
                 ) from None
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-            yield
+            try:
+                yield
+            finally:
+                os.ftruncate(fd, 0)  # no pid left behind: a finished folder is reproducible
         finally:
             os.close(fd)  # closing the descriptor releases the lock
 

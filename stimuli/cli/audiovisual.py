@@ -7,13 +7,14 @@ import argparse
 from pathlib import Path
 
 from stimuli.cli.options import (
+    check_lists,
+    list_options,
     render_options,
     run_set,
     runner_options,
     settings,
     speech_source_options,
 )
-from visemes.errors import LipstimError
 
 EPILOG = """\
 examples:
@@ -80,10 +81,7 @@ def add_parsers(sub, common) -> dict:
         help="the video's timing: the visual token's own speech from --source (default) or "
         "lipstim's default duration model",
     )
-    p.add_argument(
-        "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
-    )
-    p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    list_options(p)
     runner_options(p, "pair")
     render_options(p)
     speech_source_options(p, "--source", "source", ("espeak", "mbrola", "recording"), "espeak")
@@ -92,12 +90,10 @@ def add_parsers(sub, common) -> dict:
 
 def _mcgurk(args) -> int:
     from stimuli.batch.sets import mcgurk_specs
-    from stimuli.cli.sets import set_summary, speech_source, validation_status
+    from stimuli.cli.sets import finish_folder, speech_source
     from stimuli.designs.mcgurk import plan_mcgurk
-    from stimuli.designs.vcv_set import finish_set
 
-    if args.lists < 0:
-        raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    check_lists(args)
     source = speech_source(args.source, args.voice, args.recordings)
     pairs = plan_mcgurk(
         args.visual,
@@ -110,10 +106,6 @@ def _mcgurk(args) -> int:
     )
     specs = mcgurk_specs(pairs, settings(args), source, args.visual_timing)
     run = run_set(specs, args.output, args)
-    paths = [p.out.with_suffix(".json") for p in pairs]
-    report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
-    if not args.quiet:
-        congruent = sum(p.congruent for p in pairs)
-        set_summary(args.output, len(paths), report, kept=run.count("skipped"))
-        print(f"  {congruent} congruent, {len(pairs) - congruent} incongruent")
-    return validation_status(args.output, report)
+    congruent = sum(p.congruent for p in pairs)
+    line = f"  {congruent} congruent, {len(pairs) - congruent} incongruent"
+    return finish_folder(args, [p.out.with_suffix(".json") for p in pairs], run, after=[line])

@@ -6,8 +6,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from stimuli.cli.options import audio_options, render_options, run_set, runner_options, settings
-from visemes.errors import LipstimError
+from stimuli.cli.options import (
+    audio_options,
+    check_lists,
+    list_options,
+    render_options,
+    run_set,
+    runner_options,
+    settings,
+)
 
 CONTINUUM_EPILOG = """\
 examples:
@@ -78,10 +85,7 @@ def add_parsers(sub, common) -> dict:
         metavar="NAME=LO:HI",
         help="also sweep a channel or dimension over the consonant (repeatable, 2 axes at most)",
     )
-    p.add_argument(
-        "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
-    )
-    p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    list_options(p)
     runner_options(p, "step")
     render_options(p)
 
@@ -115,11 +119,10 @@ def add_parsers(sub, common) -> dict:
 
 def _continuum(args) -> int:
     from stimuli.batch.sets import continuum_specs
-    from stimuli.cli.sets import set_summary, validation_status
-    from stimuli.designs.continuum import finish_continuum, plan_continuum, write_plan
+    from stimuli.cli.sets import finish_folder
+    from stimuli.designs.continuum import plan_continuum, write_plan
 
-    if args.lists < 0:
-        raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    check_lists(args)
     s = settings(args)
     plan = plan_continuum(
         args.first,
@@ -132,13 +135,9 @@ def _continuum(args) -> int:
         sweeps=args.sweep,
     )
     run = run_set(continuum_specs(plan), args.output, args)
-    paths = write_plan(plan)
-    report = finish_continuum(plan, paths, lists=args.lists, seed=args.list_seed)
-    if not args.quiet:
-        axes = " x ".join(f"{ax.steps} {ax.kind} steps ({ax.spacing.name})" for ax in plan.axes)
-        print(f"continuum {plan.stem}: {axes}; continuum.json")
-        set_summary(args.output, len(paths), report, kept=run.count("skipped"))
-    return validation_status(args.output, report)
+    axes = " x ".join(f"{ax.steps} {ax.kind} steps ({ax.spacing.name})" for ax in plan.axes)
+    line = f"continuum {plan.stem}: {axes}; continuum.json"
+    return finish_folder(args, write_plan(plan), run, before=[line])
 
 
 def _render(args) -> int:

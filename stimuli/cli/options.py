@@ -10,6 +10,7 @@ from pathlib import Path
 from coarticulation.blending import DEFAULT_METHOD
 from coarticulation.timebase import DEFAULT_FPS
 from stimuli.face.face import DEFAULT_FACE
+from visemes.errors import LipstimError
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -279,6 +280,19 @@ def settings(args):
 
         parse_expression(s.expression)  # a bad one fails before any work
     return s
+
+
+def list_options(p: argparse.ArgumentParser) -> None:
+    """``--lists`` and ``--list-seed``: the counterbalanced orders a set's folder gets."""
+    p.add_argument(
+        "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
+    )
+    p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+
+
+def check_lists(args) -> None:
+    if args.lists < 0:
+        raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
 
 
 def runner_options(p: argparse.ArgumentParser, what: str, workers: bool = True) -> None:

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 from stimuli.cli.options import (
+    check_lists,
+    list_options,
     progress,
     render_options,
     run_set,
@@ -61,10 +63,7 @@ def add_parsers(sub, common) -> dict:
         metavar="SEED",
         help="vary each token's speaking rate by up to +-5%% (seeded, recorded in the sidecar)",
     )
-    p.add_argument(
-        "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
-    )
-    p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    list_options(p)
     runner_options(p, "token")
     render_options(p)
     speech_source_options(
@@ -140,10 +139,7 @@ def add_parsers(sub, common) -> dict:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("folder", type=Path)
-    p.add_argument(
-        "--lists", type=int, default=0, help="also write N counterbalanced orders in lists/"
-    )
-    p.add_argument("--list-seed", type=int, default=0, help="seed of the list orders (default 0)")
+    list_options(p)
     return {"vcv": _vcv, "degrade": _degrade, "review": _review}
 
 
@@ -158,17 +154,28 @@ def _degradations_help() -> str:
 
 def _vcv(args) -> int:
     from stimuli.batch.sets import vcv_specs
-    from stimuli.designs.vcv_set import finish_set, plan_vcv_set
+    from stimuli.designs.vcv_set import plan_vcv_set
 
-    if args.lists < 0:
-        raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    check_lists(args)
     source = speech_source(args.audio_source, args.voice, args.recordings)
     tokens = plan_vcv_set(args.consonants, args.vowels, args.output, args.repetitions, args.jitter)
     run = run_set(vcv_specs(tokens, settings(args), source), args.output, args)
-    paths = [t.out.with_suffix(".json") for t in tokens]
+    return finish_folder(args, [t.out.with_suffix(".json") for t in tokens], run)
+
+
+def finish_folder(args, paths, run, before=(), after=()) -> int:
+    """A set command's end, after the runner: trial lists, validation and review pages for
+    ``paths`` (sidecars) in ``args.output``, the summary (``before`` and ``after`` lines
+    around it) unless ``--quiet``; returns the exit status."""
+    from stimuli.designs.vcv_set import finish_set
+
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
+        for line in before:
+            print(line)
         set_summary(args.output, len(paths), report, kept=run.count("skipped"))
+        for line in after:
+            print(line)
     return validation_status(args.output, report)
 
 
@@ -293,6 +300,5 @@ def _review_folder(folder: Path, videos, lists: int, seed: int, quiet: bool) -> 
 
 
 def _review(args) -> int:
-    if args.lists < 0:
-        raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    check_lists(args)
     return _review_folder(args.folder, None, args.lists, args.list_seed, args.quiet)
