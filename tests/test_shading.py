@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from stimuli.designs.outputs import coded_output
 from stimuli.encode import colour
 from stimuli.face.mesh import Part
 from stimuli.render.renderer import BT709_LUMINANCE, FaceRenderer
@@ -87,11 +88,11 @@ def render(parts, outputs, antialias="none", light=None, exposure=1.0, backgroun
 
 
 ALL = [
-    colour.output("lin", "linear", "float32"),
-    colour.output("s8", "srgb", "uint8"),
-    colour.output("v8", "bt709", "uint8"),
-    colour.output("s16", "srgb", "uint16"),
-    colour.output("half", "linear", "float16"),
+    coded_output("lin", "linear", "float32"),
+    coded_output("s8", "srgb", "uint8"),
+    coded_output("v8", "bt709", "uint8"),
+    coded_output("s16", "srgb", "uint16"),
+    coded_output("half", "linear", "float16"),
 ]
 
 
@@ -107,7 +108,7 @@ def test_lambert_square_is_exact_in_every_encoding():
 
 
 def test_coded_fast_path_gives_the_same_codes():
-    frame, working = render({"square": square(0.5)}, [colour.output("v8", "bt709", "uint8")])
+    frame, working = render({"square": square(0.5)}, [coded_output("v8", "bt709", "uint8")])
     assert working == "rgba8 bt709-coded"
     assert np.all(frame.images["v8"] == round(255 * bt709(0.5)))
 
@@ -133,7 +134,7 @@ def test_antialiasing_averages_in_linear_light(antialias):
     # A white square whose left edge runs down the middle of pixel column W/2, on black: that
     # column is half covered, so it holds linear 0.5 -- sRGB code 188.  Averaging code values
     # instead would give 128.
-    outs = [colour.output("s8", "srgb", "uint8"), colour.output("lin", "linear", "float32")]
+    outs = [coded_output("s8", "srgb", "uint8"), coded_output("lin", "linear", "float32")]
     frame, _ = render({"square": square(1.0, x0=0.5 * PX)}, outs, antialias=antialias)
     column = frame.images["lin"][:, W // 2]
     assert np.allclose(column, 0.5, atol=1e-6)
@@ -153,7 +154,7 @@ def test_eye_has_a_specular_highlight_of_the_right_height():
     # so that a pixel centre looks straight at its front point.
     px = 2 * (D - 12.0) * math.tan(math.radians(FOV / 2)) / H
     parts = {"eyes": sphere(12.0, 0.2, centre=(0.5 * px, 0.5 * px, 0.0))}
-    outs = [colour.output("lin", "linear", "float32"), colour.output("s8", "srgb", "uint8")]
+    outs = [coded_output("lin", "linear", "float32"), coded_output("s8", "srgb", "uint8")]
     frame, _ = render(parts, outs)
     lum = frame.images["lin"][..., 1]
     peak = lum.max()
@@ -166,7 +167,7 @@ def test_eye_has_a_specular_highlight_of_the_right_height():
 def test_frame_luminance_is_measured_from_linear_light():
     parts = {"square": square(0.5, x0=0.0)}
     light = lighting(radiance=3.0)  # the lit half clips at 1.0
-    outs = [colour.output("v8", "bt709", "uint8"), colour.output("lin", "linear", "float32")]
+    outs = [coded_output("v8", "bt709", "uint8"), coded_output("lin", "linear", "float32")]
     frame, _ = render(parts, outs, light=light, background=(0.1, 0.2, 0.3))
     weights = np.asarray(BT709_LUMINANCE)
     expected = np.mean(np.clip(frame.images["lin"], 0, 1) @ weights)
@@ -191,12 +192,12 @@ def test_transfer_tables_match_colour_science_and_the_standards():
     with pytest.raises(LipstimError, match="valid: srgb, bt709"):
         colour.transfer_table("pq")
     with pytest.raises(LipstimError, match="must be uint8 or uint16"):
-        colour.output("x", "srgb", "float16")
+        coded_output("x", "srgb", "float16")
 
 
 def test_sizes_up_to_1920x1080_and_the_limits():
     with FaceRenderer({"square": square(0.5)}, size=(1920, 1080), camera=CAMERA,
-                      outputs=[colour.output("v8", "bt709", "uint8")], lighting=lighting()) as r:  # fmt: skip
+                      outputs=[coded_output("v8", "bt709", "uint8")], lighting=lighting()) as r:  # fmt: skip
         image = r.render()
     assert image.shape == (1080, 1920, 3) and np.all(image == round(255 * bt709(0.5)))
     for bad in ((1921, 1080), (1920, 1082), (322, 241)):

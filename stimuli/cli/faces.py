@@ -174,7 +174,7 @@ def _check_rig(args) -> int:
 
 
 def _still(args) -> int:
-    from stimuli.encode import colour
+    from stimuli.designs.outputs import coded_output
     from stimuli.encode.frames import write_png
     from stimuli.face.expressions import combine, expression_values
     from stimuli.face.loader import load_face
@@ -206,7 +206,7 @@ def _still(args) -> int:
         size=args.size,
         backend=args.gl,
         antialias=args.antialias,
-        outputs=[colour.output("still", "srgb", "uint8")],
+        outputs=[coded_output("still", "srgb", "uint8")],
         landmarks=face.landmarks,
         lighting=args.lighting,
         background=args.background,

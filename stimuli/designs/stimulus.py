@@ -37,6 +37,7 @@ from coarticulation.events import events_of
 from coarticulation.timebase import DEFAULT_FPS, fps_string, parse_fps
 from coarticulation.tracks import Tracks
 from stimuli.designs.luminance import Equalisation, solve_exposure
+from stimuli.designs.outputs import coded_output
 from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, write_sidecar
 from stimuli.encode import colour
 from stimuli.encode.audio import Audio, place_audio, read_wav
@@ -390,9 +391,9 @@ def render_stimulus(
     fps = timeline.fps
     audio = _audio(s)
     face = face or load_face(s.face)
-    outputs = [colour.output(VIDEO, "bt709", "uint8")]
+    outputs = [coded_output(VIDEO, "bt709", "uint8")]
     if fmt is not None:
-        outputs.append(colour.output(FRAMES, fmt.transfer, fmt.dtype))
+        outputs.append(coded_output(FRAMES, fmt.transfer, fmt.dtype))
     placed, audio_record = None, None
     if audio is not None:
         placed, audio_record = place_audio(

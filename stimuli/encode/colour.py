@@ -27,7 +27,6 @@ from functools import lru_cache
 
 import numpy as np
 
-from stimuli.render.outputs import Output
 from visemes.cache import cached_array
 from visemes.errors import LipstimError
 
@@ -103,24 +102,6 @@ def inverse_table(transfer: str) -> np.ndarray:
         return _decode(transfer, np.arange(256, dtype=np.float64) / 255.0).astype(np.float32)
 
     return _cached_table("inverse", transfer, 256, compute)
-
-
-def output(name: str, transfer: str, dtype: str) -> Output:
-    """A renderer output: ``transfer`` ``bt709``/``srgb`` with ``uint8``/``uint16``, or
-    ``linear`` with ``float16``/``float32``."""
-    if transfer == "linear":
-        if not dtype.startswith("float"):
-            raise LipstimError(f"linear output '{name}' must be float16 or float32")
-        return Output(name, "linear", dtype)
-    if dtype not in ("uint8", "uint16"):
-        raise LipstimError(f"{transfer} output '{name}' must be uint8 or uint16, not {dtype}")
-    return Output(
-        name,
-        transfer,
-        dtype,
-        table=transfer_table(transfer),
-        inverse=inverse_table(transfer) if dtype == "uint8" else None,
-    )
 
 
 def describe(transfer: str, bits: str) -> dict:
