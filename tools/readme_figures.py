@@ -1,11 +1,11 @@
-"""Render the README's pictures into docs/figures/readme/ with the real lipstim commands.
+"""Render the pictures of docs/getting-started.md into docs/figures/readme/ with lipstim.
 
 Run from the repository root (about a minute on two cores):
 
     python tools/readme_figures.py [--out docs/figures/readme] [--work DIR]
 
 Each picture is made from what a ``lipstim`` command writes, run in a fresh process as a
-user runs it (``python -m stimuli ...``).  The commands are those of the README's
+user runs it (``python -m stimuli ...``).  The commands are those of the getting-started
 walk-through, plus ``--size 160x120`` so that the pictures stay small (the batch design has
 its own size, 320x240):
 
