@@ -64,7 +64,7 @@ def main() -> None:
     import numpy as np
 
     from stimuli.designs.stimulus import reference_poses
-    from stimuli.encode.colour import output
+    from stimuli.designs.outputs import coded_output as output
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table

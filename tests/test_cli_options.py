@@ -41,6 +41,17 @@ def test_the_shared_options_and_their_defaults_are_the_spec_s(command):
         assert default == getattr(spec, FIELD.get(dest, dest)), (command, dest)
 
 
+@pytest.mark.parametrize("command", SPEECH)
+def test_every_speech_command_goes_through_the_runner_with_force(command):
+    p = command_parser(build_parser(), command)
+    dests = {a.dest: a.default for a in p._actions}
+    assert dests["force"] is False  # a rerun keeps what is finished unless --force
+    # the set commands take --workers (default: render in this process); say and render
+    # make one stimulus and take none
+    assert p.get_default("workers") == 1
+    assert ("workers" in dests) == (command not in ("say", "render"))
+
+
 def test_render_takes_no_method(tmp_path):
     # Its tracks are given: a --method there would be silently ignored, so it is refused.
     p = run_lipstim("render", tmp_path / "t.csv", "-o", tmp_path / "x.mp4", "--method", "x")

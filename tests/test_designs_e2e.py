@@ -183,7 +183,7 @@ def test_framing_matches_the_rendered_face(vcv):
         "ap = np.array(sc['measures']['lip_aperture_mm'])\n"
         f"f = frames_at({str(vcv / 'aba.mp4')!r}, [0, int(ap.argmax())])\n"
         "rest, wide = f[0].astype(int), f[int(ap.argmax())].astype(int)\n"
-        "from stimuli.encode.colour import output\n"
+        "from stimuli.designs.outputs import coded_output as output\n"
         "from stimuli.render.renderer import FaceRenderer\n"
         "head = {k: p for k, p in face.parts.items() if k != 'ears'}\n"
         "with FaceRenderer(head, size=(160, 120), camera=view, antialias='none',\n"

@@ -175,7 +175,7 @@ FACE = r"""
 import json
 import numpy as np
 from stimuli.designs.stimulus import reference_poses
-from stimuli.encode.colour import output
+from stimuli.designs.outputs import coded_output as output
 from stimuli.face.loader import load_face
 from stimuli.render.renderer import FaceRenderer
 from stimuli.render.scene import frame_camera, load_view
@@ -268,7 +268,7 @@ CULL = r"""
 import json, dataclasses
 import numpy as np
 from stimuli.designs.stimulus import reference_poses
-from stimuli.encode.colour import output
+from stimuli.designs.outputs import coded_output as output
 from stimuli.face.expressions import expression_values
 from stimuli.face.loader import load_face
 from stimuli.face.params import load_face_table

@@ -227,7 +227,7 @@ def test_scalp_under_the_haircut_is_hidden_in_every_view(face):
     """The skin faces marked ``covered`` (the scalp under the haircut) are never drawn by the
     reduced level of detail; drawing them or not gives the same bytes in every view, at rest
     and with the brows raised (the forehead and the hair on it move)."""
-    from stimuli.encode.colour import output
+    from stimuli.designs.outputs import coded_output as output
     from stimuli.face.params import load_face_table
     from stimuli.render.detail import Detail
     from stimuli.render.renderer import FaceRenderer
