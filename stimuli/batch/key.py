@@ -80,8 +80,14 @@ def render_key(
             "table_sha256": degradations_table_sha256(),
             "source_stem": source_stem,
         }
-    blob = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=list)
+    blob = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=_plain)
     return hashlib.sha256(blob.encode("utf-8")).hexdigest()
+
+
+def _plain(value):
+    """JSON for what the settings hold besides JSON types: a path as its text, a tuple (or
+    other sequence) as a list."""
+    return str(value) if isinstance(value, Path) else list(value)
 
 
 def face_digest(face: str) -> str:

@@ -74,6 +74,21 @@ def check_backend(workers: int | None, dask: str | None) -> None:
         parse_address(dask)
 
 
+def check_specs(specs: Sequence[StimulusSpec]) -> None:
+    """Check every input-text stimulus as the renderer will
+    (:func:`~stimuli.designs.stimulus.check_stimulus`), before anything is written: a bad
+    input, setting, audio file or face is a one-line error and leaves no folder behind.
+    Recipes were checked when they were made (their planners)."""
+    from stimuli.designs.stimulus import check_stimulus
+
+    seen = set()
+    for spec in specs:
+        key = (spec.text, spec.settings)
+        if spec.recipe is None and key not in seen:
+            seen.add(key)
+            check_stimulus(spec.text, spec.settings)
+
+
 def run_specs(
     specs: Sequence[StimulusSpec],
     out_dir: str | Path,
@@ -103,6 +118,7 @@ def run_specs(
     from stimuli.designs.sidecar import software_versions
 
     check_backend(workers, dask)
+    check_specs(specs)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     folder = BatchFolder(out_dir)

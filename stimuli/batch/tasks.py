@@ -36,7 +36,7 @@ def groups(specs: Sequence[StimulusSpec]) -> list[Group]:
     for i, spec in enumerate(specs):
         settings = dataclasses.asdict(spec.settings)
         recipe = spec.recipe.record() if spec.recipe is not None else None
-        key = json.dumps([spec.text, settings, recipe], sort_keys=True, default=list)
+        key = json.dumps([spec.text, settings, recipe], sort_keys=True, default=str)
         found.setdefault(key, []).append(i)
     out = []
     for members in found.values():

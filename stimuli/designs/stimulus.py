@@ -354,6 +354,26 @@ def _audio(s: Settings) -> Audio | None:
     return s.audio if isinstance(s.audio, Audio) else read_wav(s.audio)
 
 
+def check_stimulus(text: str | Tracks, s: Settings, blink_set: str | None = None) -> Timeline:
+    """Every check :func:`render_stimulus` makes before drawing (settings, frame format,
+    luminance target, the input and its timeline, the audio file, the face's table), as
+    one-line errors; returns the planned :class:`Timeline`.  Nothing is written."""
+    from stimuli.face.params import load_face_table
+
+    if s.frames:
+        frame_format(s.frames)
+    check_settings(s)
+    if s.luminance_target is not None and not 0.0 < s.luminance_target < 1.0:
+        raise LipstimError(
+            f"luminance target {s.luminance_target} must be between 0 and 1 (e.g. 0.15)"
+        )
+    timeline = plan_timeline(text, s, blink_set)
+    if s.audio is not None and not isinstance(s.audio, Audio):
+        read_wav(s.audio)
+    load_face_table(s.face)
+    return timeline
+
+
 def render_stimulus(
     text: str | Tracks,
     out_path: str | Path,
@@ -382,12 +402,7 @@ def render_stimulus(
     if out_path.suffix.lower() != ".mp4":
         raise LipstimError(f"output '{out_path}' must end in .mp4")
     fmt = frame_format(s.frames) if s.frames else None
-    check_settings(s)
-    if s.luminance_target is not None and not 0.0 < s.luminance_target < 1.0:
-        raise LipstimError(
-            f"luminance target {s.luminance_target} must be between 0 and 1 (e.g. 0.15)"
-        )
-    timeline = plan_timeline(text, s, blink_set)
+    timeline = check_stimulus(text, s, blink_set)
     fps = timeline.fps
     audio = _audio(s)
     face = face or load_face(s.face)
