@@ -80,9 +80,11 @@ def test_the_set_folder_holds_what_the_docs_list(vcv):
             "validation.json",
             "validation.txt",
         ]
+        # the runner's lock and finished markers
+        + [".lipstim-batch/lock", ".lipstim-batch/done/aba.json", ".lipstim-batch/done/ada.json"]
     )
     assert names == sorted(expected)
-    assert not [p for p in vcv.rglob(".*")]  # no partial files left behind
+    assert not [p for p in vcv.rglob(".*.partial*")]  # no partial files left behind
 
 
 def test_videos_are_what_their_sidecars_and_lists_say(vcv):

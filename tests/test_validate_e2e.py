@@ -268,11 +268,6 @@ def test_a_rerun_renders_nothing_and_force_renders_everything(vcv, tmp_path):
     assert {k: v for k, v in after.items() if not k.startswith("atha")} == {
         k: v for k, v in before.items() if not k.startswith("atha")
     }
-    proc = run_lipstim(*args, "--force", "-q")
-    assert proc.returncode == 0 and proc.stdout == ""
-    forced = _stamp(folder)
-    for name in ("afa", "atha", "awa"):
-        for suffix in (".mp4", ".json", ".TextGrid"):
-            key = name + suffix
-            assert forced[key][0] != after[key][0], key  # written again ...
-            assert forced[key][1] == after[key][1], key  # ... with the same bytes
+    proc = run_lipstim(*args, "--force")
+    assert proc.returncode == 0 and "kept" not in proc.stdout  # every token rendered again ...
+    assert _stamp(folder) == after  # ... to the same bytes, so no file is rewritten
