@@ -1,9 +1,18 @@
-"""The one place faces are loaded: :func:`load_face` and its cache."""
+"""The one place faces are loaded: :func:`load_face` and its cache.
+
+A cached face is shared by every caller in the process, so it is frozen when it is built:
+every numpy array it holds (vertices, triangles, colours, lip weights, landmarks, the muscle
+model's and jaws' arrays) is made read-only, and writing into one raises ``ValueError``
+instead of changing the face under another caller.  Posing never writes into a face: it
+computes new vertex arrays from the rest ones.
+"""
 
 from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+
+import numpy as np
 
 from stimuli.face.assemble import assemble
 from stimuli.face.face import DEFAULT_FACE, Face
@@ -11,11 +20,36 @@ from stimuli.face.face import DEFAULT_FACE, Face
 
 def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
     """Build a face: a built-in by name (default :data:`~stimuli.face.face.DEFAULT_FACE`), a
-    face TOML by path, or a rig TOML by path.  The same name or path gives the same
-    :class:`Face` object while it stays in the cache (six faces), so it must not be changed."""
+    face TOML by path, or a rig TOML by path.  The same name or path gives the same, frozen
+    :class:`Face` object while it stays in the cache (six faces): its arrays are read-only."""
     return _load(str(name_or_path))
 
 
 @lru_cache(maxsize=6)
 def _load(name_or_path: str) -> Face:
-    return assemble(name_or_path)
+    face = assemble(name_or_path)
+    freeze(face)
+    return face
+
+
+def freeze(obj, seen: set[int] | None = None) -> None:
+    """Make every numpy array reachable from ``obj`` (through attributes, dicts, lists and
+    tuples) read-only."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        obj.setflags(write=False)
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            freeze(v, seen)
+    elif isinstance(obj, list | tuple | set | frozenset):
+        for v in obj:
+            freeze(v, seen)
+    elif hasattr(obj, "__dict__") and not isinstance(obj, type):
+        for v in vars(obj).values():
+            freeze(v, seen)
+    elif hasattr(obj, "__slots__"):
+        for name in obj.__slots__:
+            freeze(getattr(obj, name, None), seen)
