@@ -63,8 +63,8 @@ def main() -> None:
 
     import numpy as np
 
-    from stimuli.designs.outputs import coded_output as output
-    from stimuli.designs.stimulus import reference_poses
+    from stimuli.designs.pipeline.outputs import coded_output as output
+    from stimuli.designs.pipeline.stimulus import reference_poses
     from stimuli.encode.ffmpeg import VideoWriter
     from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table

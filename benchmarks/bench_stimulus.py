@@ -32,7 +32,7 @@ def cpu_seconds() -> float:
 
 def held_frames(text: str, settings, face) -> int:
     """Frames whose every part's positions equal the previous frame's."""
-    from stimuli.designs.stimulus import plan_timeline
+    from stimuli.designs.pipeline.stimulus import plan_timeline
 
     t = plan_timeline(text, settings)
     lo, hi = t.lead_in_frames, t.frame_count - t.lead_out_frames
@@ -56,7 +56,7 @@ def main() -> None:
     ap.add_argument("--faces", default="human", help="comma-separated faces, interleaved")
     args = ap.parse_args()
 
-    from stimuli.designs.stimulus import Settings, render_stimulus
+    from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
     from stimuli.face.loader import load_face
 
     size = tuple(int(v) for v in args.size.split("x"))

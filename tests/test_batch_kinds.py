@@ -212,7 +212,7 @@ def recordings(folder, tokens=("a/b/a",)):
     """TOKEN.wav + TOKEN.TextGrid as a recording session and an aligner would leave them
     (here: espeak-ng's speech and its phoneme times, the TextGrid written by praatio)."""
     from conftest import write_praat_textgrid
-    from stimuli.designs.speech_audio import speech_audio, token_name
+    from stimuli.designs.speech.speech_audio import speech_audio, token_name
     from stimuli.encode.audio import write_wav
 
     folder.mkdir(exist_ok=True)

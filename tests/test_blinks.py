@@ -178,7 +178,7 @@ def test_blinks_combine_with_the_eyelid_channels_by_max_and_add_them_if_missing(
 
 
 def test_plan_timeline_with_none_leaves_the_tracks_as_they_were():
-    from stimuli.designs.stimulus import Settings, plan_timeline
+    from stimuli.designs.pipeline.stimulus import Settings, plan_timeline
 
     for text in ("a/b/a", "a/b/a/d/a/g/a"):
         plain = make_tracks(segments_from_input(text), fps="30")
@@ -249,7 +249,7 @@ def test_a_bad_table_names_the_file_and_key(tmp_path):
     ],
 )
 def test_bad_blink_settings_are_one_line_errors_before_any_work(change, message):
-    from stimuli.designs.stimulus import Settings, check_settings, plan_timeline
+    from stimuli.designs.pipeline.stimulus import Settings, check_settings, plan_timeline
 
     s = Settings(**change)
     for check in (lambda: check_settings(s), lambda: plan_timeline("a/b/a", s)):

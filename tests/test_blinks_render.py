@@ -135,7 +135,7 @@ def test_design_files_check_the_blink_keys(tmp_path):
 def _seed_with_blinks_in_the_lead_in_and_after():
     """The first seed whose blinks fall both in the neutral lead-in and in the utterance's
     frames (found with the library, so the test needs no magic number)."""
-    from stimuli.designs.stimulus import Settings, plan_timeline
+    from stimuli.designs.pipeline.stimulus import Settings, plan_timeline
 
     for seed in range(200):
         t = plan_timeline("a/b/a", Settings(size=SIZE, blink_seed=seed, **LEADS))

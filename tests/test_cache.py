@@ -74,7 +74,7 @@ def test_colour_tables_come_from_the_cache_bit_for_bit(tmp_path, monkeypatch):
     # A new process with these tables cached builds the video output without colour-science.
     p = run_python(
         "import hashlib, sys\n"
-        "from stimuli.designs.outputs import coded_output as output\n"
+        "from stimuli.designs.pipeline.outputs import coded_output as output\n"
         "o = output('video', 'bt709', 'uint8')\n"
         "print('colour' in sys.modules, 'matplotlib' in sys.modules,"
         " hashlib.sha256(o.table.tobytes()).hexdigest())\n",

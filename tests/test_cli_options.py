@@ -1,5 +1,5 @@
 """Every command that renders speech takes one shared set of rendering options, whose defaults
-are :class:`~stimuli.designs.stimulus.Settings`' own; ``--face`` and ``--method`` choose the
+are :class:`~stimuli.designs.pipeline.stimulus.Settings`' own; ``--face`` and ``--method`` choose the
 talker and the coarticulation method on each of them."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 
 from conftest import run_lipstim
 from stimuli.cli.main import build_parser, command_parser
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
 
 SPEECH = ("say", "demo", "render", "vcv", "continuum", "mcgurk")

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from conftest import run_lipstim
-from stimuli.designs.continuum import continuum_step_tracks, plan_continuum, step_tracks
-from stimuli.designs.continuum_spacing import space
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
+from stimuli.designs.sets.continuum import continuum_step_tracks, plan_continuum, step_tracks
+from stimuli.designs.sets.continuum_spacing import space
 from stimuli.face import measures
 from visemes.errors import LipstimError
 

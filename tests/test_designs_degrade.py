@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stimuli.designs import degrade
-from stimuli.designs.light import decode, encode, luminance, to_code, to_linear
+from stimuli.designs.video import degrade
+from stimuli.designs.video.light import decode, encode, luminance, to_code, to_linear
 
 
 def radial_power(img: np.ndarray, face_px: float):

@@ -10,11 +10,11 @@ import pytest
 from scipy.ndimage import gaussian_filter
 
 from conftest import probe
-from stimuli.designs.decode import iter_frames
-from stimuli.designs.degrade import light_stats
-from stimuli.designs.degrade_specs import Chain, load_registry, load_specs, parse_spec
-from stimuli.designs.degrade_video import degrade_video, equalise_set
-from stimuli.designs.light import luminance, to_linear
+from stimuli.designs.video.decode import iter_frames
+from stimuli.designs.video.degrade import light_stats
+from stimuli.designs.video.degrade_specs import Chain, load_registry, load_specs, parse_spec
+from stimuli.designs.video.degrade_video import degrade_video, equalise_set
+from stimuli.designs.video.light import luminance, to_linear
 from stimuli.encode.ffmpeg import VideoWriter
 from visemes.errors import LipstimError
 
@@ -182,7 +182,7 @@ def test_noise_in_a_video_is_recorded_and_reproducible(clip, tmp_path):
 def test_auto_mouth_oval_from_the_sidecar_framing(tmp_path):
     # A synthetic "stimulus" with a sidecar naming face, view and size: the oval lands on the
     # mouth the framing projects, and the sidecar's tracks and TextGrid come along.
-    from stimuli.designs.framing import framing_from_sidecar
+    from stimuli.designs.video.framing import framing_from_sidecar
 
     frames = textured(n=3, size=(160, 120), seed=9)
     (tmp_path / "in").mkdir()

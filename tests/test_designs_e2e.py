@@ -172,12 +172,12 @@ def test_framing_matches_the_rendered_face(vcv):
     # the widest-open frame (pixels dark there and not at rest).
     code = (
         "import json, numpy as np\n"
-        "from stimuli.designs.framing import framing_from_sidecar\n"
-        "from stimuli.designs.decode import frames_at\n"
+        "from stimuli.designs.video.framing import framing_from_sidecar\n"
+        "from stimuli.designs.video.decode import frames_at\n"
         f"sc = json.load(open({str(vcv / 'aba.json')!r}))\n"
         "fr = framing_from_sidecar(sc)\n"
         "from stimuli.face.loader import load_face\n"
-        "from stimuli.designs.framing import project\n"
+        "from stimuli.designs.video.framing import project\n"
         "from stimuli.render.scene import frame_camera, load_view\n"
         "face = load_face(); lm = face.landmarks\n"
         "view = frame_camera(load_view('front'), face.parts, lm, 160 / 120)\n"
@@ -185,7 +185,7 @@ def test_framing_matches_the_rendered_face(vcv):
         "ap = np.array(sc['measures']['lip_aperture_mm'])\n"
         f"f = frames_at({str(vcv / 'aba.mp4')!r}, [0, int(ap.argmax())])\n"
         "rest, wide = f[0].astype(int), f[int(ap.argmax())].astype(int)\n"
-        "from stimuli.designs.outputs import coded_output as output\n"
+        "from stimuli.designs.pipeline.outputs import coded_output as output\n"
         "from stimuli.render.renderer import FaceRenderer\n"
         "head = {k: p for k, p in face.parts.items() if k != 'ears'}\n"
         "with FaceRenderer(head, size=(160, 120), camera=view, antialias='none',\n"
@@ -281,9 +281,9 @@ def test_videos_play_in_headless_chromium_with_the_recorded_durations(vcv):
 
 
 def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
-    from stimuli.designs.decode import iter_frames
-    from stimuli.designs.degrade import light_stats
-    from stimuli.designs.light import to_linear
+    from stimuli.designs.video.decode import iter_frames
+    from stimuli.designs.video.degrade import light_stats
+    from stimuli.designs.video.light import to_linear
 
     out = tmp_path / "eq"
     proc = run_lipstim(

@@ -143,7 +143,7 @@ def test_offsets_shift_the_same_audio_by_exactly_48_samples_per_ms(offsets):
 
 
 def test_the_file_holds_the_speech_where_the_sidecar_says(offsets):
-    from stimuli.designs.speech_audio import speech_audio
+    from stimuli.designs.speech.speech_audio import speech_audio
     from stimuli.encode.audio import resample
 
     speech = speech_audio("a/b/a")
@@ -204,8 +204,8 @@ def test_trial_lists_parse_and_name_existing_files(matrix):
 def test_aac_audio_burst_against_the_lips_seen_in_the_frames(matrix):
     """V-aba_A-aga: the burst of the audio /g/ (AAC, found in the decoded file) must fall
     where the decoded video shows the lips shut for /b/ and before they are seen apart."""
-    from stimuli.designs.decode import iter_frames
-    from stimuli.designs.framing import framing_from_sidecar
+    from stimuli.designs.video.decode import iter_frames
+    from stimuli.designs.video.framing import framing_from_sidecar
 
     name = "V-aba_A-aga_+0ms"
     sc = sidecar(matrix, name)
@@ -250,9 +250,9 @@ def test_onset_alignment_with_a_lead_in(tmp_path):
 def test_speech_is_never_cut_the_error_says_the_lead_in_that_fits(tmp_path):
     from stimuli.batch.runner import run_specs
     from stimuli.batch.sets import mcgurk_specs
-    from stimuli.designs.mcgurk import plan_mcgurk
-    from stimuli.designs.speech_audio import audio_source, speech_audio
-    from stimuli.designs.stimulus import Settings
+    from stimuli.designs.pipeline.stimulus import Settings
+    from stimuli.designs.sets.mcgurk import plan_mcgurk
+    from stimuli.designs.speech.speech_audio import audio_source, speech_audio
 
     # /aba/'s speech starts 0.3 s into its audio; its burst must land 450 ms before /aga/'s
     # release, so it starts at 0.3 + (release_g - burst_b) - 0.45 s: before frame 0.

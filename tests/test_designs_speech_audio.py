@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import write_praat_textgrid
-from stimuli.designs.landmarks import find_stop, load_params
+from stimuli.designs.speech.landmarks import find_stop, load_params
 from visemes.errors import LipstimError
 
 needs_espeak = pytest.mark.skipif(
@@ -68,7 +68,7 @@ def test_no_closure_no_landmarks_and_the_table_is_validated(tmp_path):
 @needs_espeak
 @pytest.mark.parametrize("token", ["a/b/a", "a/p/a", "i/g/i"])
 def test_espeak_stops_are_retimed_to_their_closure_and_burst(token):
-    from stimuli.designs.speech_audio import speech_audio
+    from stimuli.designs.speech.speech_audio import speech_audio
 
     sa = speech_audio(token)
     x, sr = sa.audio.samples.astype(float), sa.audio.rate
@@ -100,7 +100,7 @@ def test_espeak_stops_are_retimed_to_their_closure_and_burst(token):
 
 @needs_espeak
 def test_non_stops_keep_their_boundaries():
-    from stimuli.designs.speech_audio import speech_audio
+    from stimuli.designs.speech.speech_audio import speech_audio
 
     sa = speech_audio("a/m/a")
     assert not sa.record["retimed"] and sa.segments == sa.given_segments
@@ -109,7 +109,7 @@ def test_non_stops_keep_their_boundaries():
 
 
 def test_source_registry_and_voice_errors(tmp_path):
-    from stimuli.designs.speech_audio import SOURCES, audio_source, check_source
+    from stimuli.designs.speech.speech_audio import SOURCES, audio_source, check_source
 
     assert tuple(SOURCES) == ("espeak", "mbrola", "recording")
     with pytest.raises(
@@ -141,7 +141,7 @@ def mbrola_installed(voice="mb-us1") -> bool:
 
 
 def test_missing_mbrola_voice_is_the_install_message_never_a_fallback():
-    from stimuli.designs.speech_audio import audio_source
+    from stimuli.designs.speech.speech_audio import audio_source
 
     if mbrola_installed():
         pytest.skip("MBROLA us1 is installed here: the missing-voice error cannot occur")
@@ -155,7 +155,7 @@ def test_missing_mbrola_voice_is_the_install_message_never_a_fallback():
 @needs_espeak
 @pytest.mark.skipif(not mbrola_installed(), reason="MBROLA and its us1 voice are not installed")
 def test_mbrola_voice_gives_a_retimed_stop():
-    from stimuli.designs.speech_audio import audio_source
+    from stimuli.designs.speech.speech_audio import audio_source
 
     sa = audio_source("mbrola").speech("a/b/a")
     assert sa.voice == "mb-us1" and sa.audio.rate == 16000 and sa.record["retimed"]
@@ -178,7 +178,7 @@ def recordings(tmp_path_factory):
 
 
 def test_a_recording_with_its_textgrid_is_a_source(recordings, tmp_path):
-    from stimuli.designs.speech_audio import audio_source, speech_audio
+    from stimuli.designs.speech.speech_audio import audio_source, speech_audio
 
     rec = audio_source("recording", recordings=recordings).speech("a/b/a")
     synth = speech_audio("a/b/a")

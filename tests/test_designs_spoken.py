@@ -63,7 +63,7 @@ def spoken(tmp_path_factory):
 
 
 def test_vcv_with_espeak_audio_has_the_speech_for_the_video_length(spoken):
-    from stimuli.designs.speech_audio import speech_audio
+    from stimuli.designs.speech.speech_audio import speech_audio
     from visemes.espeak import espeak_version
 
     for token in ("aba", "ada"):

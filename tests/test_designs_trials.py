@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stimuli.designs.trials import (
+from stimuli.designs.quality.trials import (
     counterbalanced_orders,
     find_sidecars,
     load_stimulus,

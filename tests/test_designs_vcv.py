@@ -12,9 +12,9 @@ import pytest
 
 from stimuli.batch.runner import run_specs
 from stimuli.batch.sets import vcv_specs
-from stimuli.designs import vcv_set
-from stimuli.designs.stimulus import Settings
-from stimuli.designs.validate import validate_stimulus
+from stimuli.designs.pipeline.stimulus import Settings
+from stimuli.designs.quality.validate import validate_stimulus
+from stimuli.designs.sets import vcv_set
 from visemes.errors import LipstimError
 
 
@@ -106,7 +106,7 @@ def render_set(tmp_path, monkeypatch, tokens, settings, force=False):
     """Run a set's specs through the runner in this process, with the stand-in renderer;
     returns (the renders' (text, name, rate), the names kept, the sidecar paths)."""
     calls = []
-    monkeypatch.setattr("stimuli.designs.stimulus.render_stimulus", fake_render(calls))
+    monkeypatch.setattr("stimuli.designs.pipeline.stimulus.render_stimulus", fake_render(calls))
     monkeypatch.setattr("stimuli.face.loader.load_face", lambda name: None)
     run = run_specs(vcv_specs(tokens, settings), tmp_path, workers=1, force=force)
     run.raise_failed()
@@ -299,13 +299,13 @@ def test_a_changed_file_fails_its_checksum(tmp_path):
 def _rules(tmp_path, text):
     path = tmp_path / "rules.toml"
     path.write_text(text + "\n[tracks_fallback]\nclosure_at_least = 0.99\n")
-    from stimuli.designs.validate_rules import load_rules
+    from stimuli.designs.quality.validate_rules import load_rules
 
     return load_rules(path)
 
 
 def test_the_shipped_rules_have_the_new_facts():
-    from stimuli.designs.validate_rules import load_rules
+    from stimuli.designs.quality.validate_rules import load_rules
 
     rules = load_rules()
     by_name = {r.name: r for r in rules.rules}
@@ -382,7 +382,7 @@ def test_a_rounded_vowel_is_compared_with_its_unrounded_neighbour_or_rest(tmp_pa
         '[rules.round]\nphonemes = ["W", "UW"]\nmeasure = "lip_width_mm"\n'
         'statistic = "min"\nreference = "neighbour_vowel"\nbelow_reference_mm = 1.0',
     )
-    from stimuli.designs import validate
+    from stimuli.designs.quality import validate
 
     segs = [{"symbol": s, "start": a, "end": b} for s, a, b in
             [("sil", 0, 0.2), ("AA1", 0.2, 0.5), ("W", 0.5, 0.7), ("IY1", 0.7, 1.0)]]  # fmt: skip

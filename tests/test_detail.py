@@ -174,8 +174,8 @@ def test_presets_and_reference_poses(tmp_path):
 FACE = r"""
 import json
 import numpy as np
-from stimuli.designs.stimulus import reference_poses
-from stimuli.designs.outputs import coded_output as output
+from stimuli.designs.pipeline.stimulus import reference_poses
+from stimuli.designs.pipeline.outputs import coded_output as output
 from stimuli.face.loader import load_face
 from stimuli.render.renderer import FaceRenderer
 from stimuli.render.scene import frame_camera, load_view
@@ -267,8 +267,8 @@ def test_facing_away_by_hand():
 CULL = r"""
 import json, dataclasses
 import numpy as np
-from stimuli.designs.stimulus import reference_poses
-from stimuli.designs.outputs import coded_output as output
+from stimuli.designs.pipeline.stimulus import reference_poses
+from stimuli.designs.pipeline.outputs import coded_output as output
 from stimuli.face.expressions import expression_values
 from stimuli.face.loader import load_face
 from stimuli.face.params import load_face_table

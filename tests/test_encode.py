@@ -84,7 +84,7 @@ def test_chroma_is_sited_left_where_h264_decoders_put_it(tmp_path):
     # lies on luma column 2j: a column at 2j peaks at sample j, symmetric about it; a column
     # at 2j + 1 falls halfway between samples j and j + 1, which get the same value.  Sited at
     # the block centre (swscale's default) both columns would land on sample j alone.
-    from stimuli.designs.decode import iter_frames
+    from stimuli.designs.video.decode import iter_frames
 
     for x in (20, 21):
         img = np.full((16, 64, 3), 118, np.uint8)

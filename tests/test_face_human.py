@@ -227,7 +227,7 @@ def test_scalp_under_the_haircut_is_hidden_in_every_view(face):
     """The skin faces marked ``covered`` (the scalp under the haircut) are never drawn by the
     reduced level of detail; drawing them or not gives the same bytes in every view, at rest
     and with the brows raised (the forehead and the hair on it move)."""
-    from stimuli.designs.outputs import coded_output as output
+    from stimuli.designs.pipeline.outputs import coded_output as output
     from stimuli.face.params import load_face_table
     from stimuli.render.detail import Detail
     from stimuli.render.renderer import FaceRenderer
@@ -367,8 +367,8 @@ def test_opencv_detector_finds_the_talker(face, view, cascade, background):
 def test_vcv_tokens_pass_every_validation_rule_under_both_methods(face, method, tmp_path):
     """Rendered tokens (160x120, no blinks) checked by lipstim's validation: closure on /b m/,
     labiodental contact on /f/, rounding on /w/, open vowels, the jaw following its track."""
-    from stimuli.designs.stimulus import Settings, render_stimulus
-    from stimuli.designs.validate import validate_stimulus
+    from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
+    from stimuli.designs.quality.validate import validate_stimulus
 
     settings = Settings(size=(160, 120), method=method, blinks="none")
     for text in ("a/b/a", "u/f/u", "i/w/i", "u/m/u"):

@@ -22,7 +22,7 @@ def renders(face, view, poses, size=(640, 480), parts=None, antialias="none",
             background="grey18"):  # fmt: skip
     """sRGB uint8 images of the poses in a view through lipstim's renderer (no supersampling:
     the detectors do not need it), and the camera it framed."""
-    from stimuli.designs.outputs import coded_output as output
+    from stimuli.designs.pipeline.outputs import coded_output as output
     from stimuli.face.params import load_face_table
     from stimuli.render.renderer import FaceRenderer
 

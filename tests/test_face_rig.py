@@ -134,7 +134,7 @@ def test_a_primitive_with_a_cut_mouth_is_rigged_and_renders(tmp_path):
     open_ = face.pose({"jaw_deg": 14.0})
     assert face.lip_aperture(open_["skin"]) > 5.0
     assert face.lip_aperture(face.pose({"jaw_deg": 4.0, "lip_closure": 1.0})["skin"]) <= 0.5
-    from stimuli.designs.outputs import coded_output as output
+    from stimuli.designs.pipeline.outputs import coded_output as output
     from stimuli.render.renderer import FaceRenderer
 
     srgb = [output("srgb", "srgb", "uint8")]

@@ -17,8 +17,8 @@ import pytest
 from conftest import run_lipstim
 from stimuli.batch.sets import utterance_spec, vcv_specs
 from stimuli.batch.tasks import stimulus_keys
-from stimuli.designs.stimulus import Settings
-from stimuli.designs.vcv_set import plan_vcv_set
+from stimuli.designs.pipeline.stimulus import Settings
+from stimuli.designs.sets.vcv_set import plan_vcv_set
 
 pytestmark = [pytest.mark.slow, pytest.mark.render]
 VERSIONS = {"lipstim": "test"}

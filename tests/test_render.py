@@ -17,7 +17,7 @@ pytestmark = pytest.mark.render
 PROBE = r"""
 import json, sys
 import numpy as np
-from stimuli.designs.outputs import coded_output as output
+from stimuli.designs.pipeline.outputs import coded_output as output
 from stimuli.face.loader import load_face
 from stimuli.face.mesh import Part
 from stimuli.render.renderer import FaceRenderer
@@ -152,7 +152,7 @@ def test_bad_backend_name_lists_valid_ones():
 def test_default_rendering_is_byte_identical_across_processes():
     code = (
         "import hashlib\n"
-        "from stimuli.designs.outputs import coded_output as output\n"
+        "from stimuli.designs.pipeline.outputs import coded_output as output\n"
         "from stimuli.face.loader import load_face\n"
         "from stimuli.render.renderer import FaceRenderer\n"
         "f = load_face()\n"

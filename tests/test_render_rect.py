@@ -86,7 +86,7 @@ CASE = r"""
 import hashlib, json
 import numpy as np
 import stimuli.render.renderer as R
-from stimuli.designs.outputs import coded_output as output
+from stimuli.designs.pipeline.outputs import coded_output as output
 from stimuli.face.loader import load_face
 from stimuli.render.outputs import LINEAR_FLOAT
 from visemes.datafiles import load_table
@@ -133,7 +133,7 @@ def test_tile_resolve_equals_full_resolve():
 HELD = r"""
 import json
 import numpy as np
-from stimuli.designs.outputs import coded_output as output
+from stimuli.designs.pipeline.outputs import coded_output as output
 from stimuli.face.loader import load_face
 from stimuli.render.renderer import FaceRenderer
 from visemes.datafiles import load_table

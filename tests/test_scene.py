@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from stimuli.designs.luminance import solve_exposure
+from stimuli.designs.video.luminance import solve_exposure
 from stimuli.render.materials import lip_weights, load_materials, vertex_materials
 from stimuli.render.scene import frame_camera, load_background, load_lighting, load_view
 from visemes.datafiles import load_table

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from stimuli.designs.outputs import coded_output
+from stimuli.designs.pipeline.outputs import coded_output
 from stimuli.encode import colour
 from stimuli.face.mesh import Part
 from stimuli.render.renderer import BT709_LUMINANCE, FaceRenderer

@@ -207,7 +207,7 @@ def _half_jaw(face):
 
 def test_a_rig_that_cannot_follow_the_jaw_fails_jaw_follows_tracks(vcv):
     from coarticulation.tracks import Tracks
-    from stimuli.designs.validate import validate_stimulus
+    from stimuli.designs.quality.validate import validate_stimulus
     from stimuli.face.loader import load_face
 
     record = validate_stimulus(vcv / "afa.json", face=_half_jaw(load_face()))
@@ -221,7 +221,7 @@ def test_a_rig_that_cannot_follow_the_jaw_fails_jaw_follows_tracks(vcv):
 
 
 def test_continuum_steps_downgrade_segment_rules_but_not_the_rig_check(broken, tmp_path):
-    from stimuli.designs.validate import validate_stimulus
+    from stimuli.designs.quality.validate import validate_stimulus
     from stimuli.face.loader import load_face
 
     folder, _ = broken

@@ -26,7 +26,7 @@ VISEMES = ("AA", "IY", "UW", "M", "F", "TH")
 def main() -> None:
     from PIL import Image, ImageDraw
 
-    from stimuli.designs.outputs import coded_output as output
+    from stimuli.designs.pipeline.outputs import coded_output as output
     from stimuli.face.expressions import EMOTIONS, expression_values
     from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table

@@ -125,7 +125,7 @@ def index_screenshot(folder: Path, work: Path, out: Path) -> bool:
 def continuum_figure(work: Path, out: Path) -> None:
     from PIL import Image, ImageDraw
 
-    from stimuli.designs.decode import frames_at
+    from stimuli.designs.video.decode import frames_at
 
     folder = work / "continuum"
     lipstim("continuum", "b", "d", "--steps", "7", "--size", SIZE, "--view", "mouth", "-o",
@@ -178,7 +178,7 @@ def mcgurk_figure(work: Path, out: Path) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from stimuli.designs.decode import frames_at
+    from stimuli.designs.video.decode import frames_at
 
     folder = work / "mcgurk"
     offsets = ("-100", "+0", "+100")
@@ -237,7 +237,7 @@ def batch_figure(work: Path, out: Path) -> None:
 
     from PIL import Image, ImageDraw
 
-    from stimuli.designs.decode import frames_at
+    from stimuli.designs.video.decode import frames_at
 
     folder = work / "batch"
     lipstim("batch", BATCH_DESIGN.relative_to(ROOT), "-o", folder, "--workers", "1", "-q")

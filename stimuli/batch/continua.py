@@ -18,7 +18,7 @@ its arguments, with the same functions, and every value is checked when the desi
 (errors cite the file and ``continuum.KEY``).  Each axis has its step key: ``step`` for the
 consonant axis (FROM to TO), then ``sweep_step`` and ``sweep2_step`` for the sweeps, in the
 order written; every axis needs its key, as a factor (``"all"`` for every step) or a fixed
-setting.  The steps are planned by :func:`stimuli.designs.continuum.plan_continuum`, once per
+setting.  The steps are planned by :func:`stimuli.designs.sets.continuum.plan_continuum`, once per
 vowel context and per fps, blending method, speaking rate and (for a metric spacing) face;
 each stimulus is one planned step, rendered by :class:`stimuli.batch.recipes.ContinuumStep`.
 Its id starts with the step's name (``aba-ada_s2``, the placeholder ``{continuum}``).
@@ -63,7 +63,7 @@ class ContinuumDesign:
     def plan(self, context: str, settings):
         """The planned continuum in ``context`` for ``settings`` (cached): endpoints made
         with its fps, method and rate, spaced on its face for a metric spacing."""
-        from stimuli.designs.continuum import plan_continuum
+        from stimuli.designs.sets.continuum import plan_continuum
 
         face = settings.face if self.spacing != "linear" else None
         key = (context, settings.fps, settings.method, settings.rate, face)
@@ -93,9 +93,14 @@ class ContinuumDesign:
 def read_continuum(table: DataTable, section: Any) -> ContinuumDesign | None:
     """``[continuum]`` -> :class:`ContinuumDesign` (None without the table); every value is
     checked here, with errors that cite the file and key."""
-    from stimuli.designs.continuum import MAX_AXES, parse_steps
-    from stimuli.designs.continuum_spacing import spacings
-    from stimuli.designs.continuum_tracks import parse_context, parse_sweep, phoneme, track_channels
+    from stimuli.designs.sets.continuum import MAX_AXES, parse_steps
+    from stimuli.designs.sets.continuum_spacing import spacings
+    from stimuli.designs.sets.continuum_tracks import (
+        parse_context,
+        parse_sweep,
+        phoneme,
+        track_channels,
+    )
 
     if section is None:
         return None

@@ -5,7 +5,7 @@ that no ``[[exclude]]`` table removes, in a fixed order (the first factor writte
 slowest).  Every stimulus has an id made from its levels by ``[naming] id``; the same design
 always gives the same ids.  Nothing in a design is executed: values are checked against the
 table :data:`stimuli.batch.params.PARAMS`, which is also the one place that maps a design key
-to a :class:`~stimuli.designs.stimulus.Settings` field.
+to a :class:`~stimuli.designs.pipeline.stimulus.Settings` field.
 
 A row says a VCV token (``consonant``, ``vowel``) or any input (``text``), or is a continuum
 step (a ``[continuum]`` table and its ``step`` keys: :mod:`stimuli.batch.continua`) or a
@@ -34,7 +34,7 @@ from stimuli.batch.sources import NONE, chain_of, check_wav, read_chains
 from stimuli.batch.spec import StimulusSpec
 from stimuli.batch.speech import PAIR_KEYS, SpeechReader, is_source, pair_name, where_of
 from stimuli.batch.values import SAFE_PART, Bad
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
 

@@ -3,7 +3,7 @@
 HOOK: after a batch in which every stimulus is finished, :func:`run_trial_list_hook` calls
 ``HOOK_MODULE.HOOK_FUNCTION(out_dir, sidecars, **options)``; by default that is
 :func:`write_set_trial_lists` below, which hands the set to
-:func:`stimuli.designs.trials.write_trial_lists` (conditions.csv, timeline.json, stimuli.csv,
+:func:`stimuli.designs.quality.trials.write_trial_lists` (conditions.csv, timeline.json, stimuli.csv,
 and ``lists = N`` counterbalanced lists with ``seed``).  ``sidecars`` is
 the list of every stimulus's sidecar dict, in design order, each with one extra key
 ``"batch"``: ``{"id", "stem", "levels", "files"}`` (``stem`` and ``files`` relative to
@@ -36,8 +36,8 @@ def level_text(value) -> str | int | float:
 
 
 def write_set_trial_lists(out_dir: Path, sidecars: list[dict], **options) -> None:
-    """The default hook: the set's trial lists, through :mod:`stimuli.designs.trials`."""
-    from stimuli.designs.trials import load_stimulus, write_trial_lists
+    """The default hook: the set's trial lists, through :mod:`stimuli.designs.quality.trials`."""
+    from stimuli.designs.quality.trials import load_stimulus, write_trial_lists
     from visemes.errors import LipstimError
 
     unknown = sorted(set(options) - set(TRIAL_LIST_OPTIONS))

@@ -6,12 +6,12 @@ every file it lists is intact (:class:`stimuli.batch.folder.BatchFolder`).  The 
 :class:`~stimuli.batch.spec.StimulusSpec` covers:
 
 * its stem (the files' names, which the sidecar lists), input text and every
-  :class:`~stimuli.designs.stimulus.Settings` field but the OpenGL platform (``gl``: it
+  :class:`~stimuli.designs.pipeline.stimulus.Settings` field but the OpenGL platform (``gl``: it
   changes how, not what, is drawn; the default anti-aliasing is byte-identical on EGL and
   OSMesa);
 * the face table's sha256 and, for a rigged mesh (``lipstim rig``), the mesh file's sha256;
 * the audio WAV's sha256, a blink table's sha256 when it is given by path;
-* the software versions (:func:`stimuli.designs.sidecar.software_versions`);
+* the software versions (:func:`stimuli.designs.pipeline.sidecar.software_versions`);
 * a recipe's record (:mod:`stimuli.batch.recipes`: a continuum's endpoints, spacing and
   alphas and the step; a speech source, voice, espeak-ng version and landmarks table; a
   McGurk pair, offset and alignment) and the sha256 of the files it reads (recordings);

@@ -84,7 +84,7 @@ def face_fingerprint(face) -> str:
 
 
 def _face(settings) -> dict:
-    from stimuli.designs.stimulus import face_table
+    from stimuli.designs.pipeline.stimulus import face_table
     from stimuli.face.loader import load_face
 
     face = load_face(settings.face)
@@ -109,20 +109,20 @@ def speech_record(speech) -> dict | None:
 
 
 def _settings(settings) -> dict:
-    from stimuli.designs.sidecar import settings_record
+    from stimuli.designs.pipeline.sidecar import settings_record
 
     return settings_record(settings)
 
 
 def _software() -> dict:
-    from stimuli.designs.sidecar import software_versions
+    from stimuli.designs.pipeline.sidecar import software_versions
 
     return software_versions()
 
 
 def vcv_key(text: str, design: dict, settings, speech=None) -> str:
     """A VCV token's key (``settings`` with its jittered rate; ``speech`` its
-    :class:`~stimuli.designs.speech_audio.SpeechAudio`, None when silent)."""
+    :class:`~stimuli.designs.speech.speech_audio.SpeechAudio`, None when silent)."""
     return _key({"format": FORMAT, "input": text, "design": design,
                  "settings": _settings(settings), "face": _face(settings),
                  "speech": speech_record(speech), "software": _software()})  # fmt: skip
@@ -130,7 +130,7 @@ def vcv_key(text: str, design: dict, settings, speech=None) -> str:
 
 def step_key(plan, step, settings) -> str:
     """A continuum step's key."""
-    from stimuli.designs.continuum import design_record, input_label, step_tracks
+    from stimuli.designs.sets.continuum import design_record, input_label, step_tracks
 
     return _key({"format": FORMAT, "set": "continuum", "input": input_label(plan, step),
                  "design": design_record(plan, step),

@@ -1,7 +1,7 @@
 """The design keys: how each value is checked, which Settings field it sets, how it names files.
 
 :data:`PARAMS` is the one table from a design key (a factor, or a fixed setting) to a
-:class:`~stimuli.designs.stimulus.Settings` field.  To support a new setting in design files,
+:class:`~stimuli.designs.pipeline.stimulus.Settings` field.  To support a new setting in design files,
 add one :class:`Param` row here.  Keys with no field build the input text (consonant, vowel,
 text), choose a continuum step (``step``, ``sweep_step``, ``sweep2_step``:
 :mod:`stimuli.batch.continua`), a McGurk pair and its speech (``visual_consonant``,
@@ -231,13 +231,13 @@ def _recordings(value, ctx):
 
 
 def _align(value, ctx):
-    from stimuli.designs.speech_audio import ANCHORS
+    from stimuli.designs.speech.speech_audio import ANCHORS
 
     return _choice(value, list(ANCHORS), "McGurk anchor")
 
 
 def _visual_timing(value, ctx):
-    from stimuli.designs.mcgurk import VISUAL_TIMINGS
+    from stimuli.designs.sets.mcgurk import VISUAL_TIMINGS
 
     return _choice(value, list(VISUAL_TIMINGS), "visual timing")
 

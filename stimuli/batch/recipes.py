@@ -6,13 +6,13 @@ A **recipe** is small, picklable data made when the design is read
 task to a worker, which calls :meth:`render`.  Each recipe renders through the code of the
 command that makes the same stimulus alone, so a batch stimulus is that command's stimulus:
 
-* :class:`ContinuumStep`: :func:`stimuli.designs.continuum.render_step` (as ``lipstim
+* :class:`ContinuumStep`: :func:`stimuli.designs.sets.continuum.render_step` (as ``lipstim
   continuum``), with the step's tracks, its sidecar's ``continuum`` and ``design`` records;
-* :class:`Spoken`: :func:`stimuli.designs.spoken.render_spoken` (as ``lipstim vcv --audio``):
+* :class:`Spoken`: :func:`stimuli.designs.pipeline.spoken.render_spoken` (as ``lipstim vcv --audio``):
   the token is timed by its own speech, stops re-timed to the audio's closure and burst,
   and that speech is the audio, placed at ``audio_offset_ms``;
-* :class:`McGurk`: :func:`stimuli.designs.mcgurk.prepare_mcgurk` and
-  :func:`~stimuli.designs.mcgurk.render_pair` (as ``lipstim mcgurk``): the visual token's
+* :class:`McGurk`: :func:`stimuli.designs.sets.mcgurk.prepare_mcgurk` and
+  :func:`~stimuli.designs.sets.mcgurk.render_pair` (as ``lipstim mcgurk``): the visual token's
   video with the audio token's speech, anchor on anchor, plus the offset;
 * :class:`TracksFile`: a tracks file's tracks, as ``lipstim render TRACKS``;
 * :class:`Timed`: an input with its own timing (espeak-ng's, a TextGrid's, a segment
@@ -70,8 +70,8 @@ class Speech:
     engine: tuple  # sorted (key, value) pairs of engine_record(), hashable
 
     def audio_source(self):
-        """The :class:`~stimuli.designs.speech_audio.AudioSource` (checked again here)."""
-        from stimuli.designs.speech_audio import audio_source
+        """The :class:`~stimuli.designs.speech.speech_audio.AudioSource` (checked again here)."""
+        from stimuli.designs.speech.speech_audio import audio_source
 
         return audio_source(self.source, self.voice, self.recordings)
 
@@ -80,7 +80,7 @@ class Speech:
         synthesis); an error if one is missing."""
         if self.source != "recording":
             return ()
-        from stimuli.designs.speech_audio import recording_files, token_name
+        from stimuli.designs.speech.speech_audio import recording_files, token_name
 
         out = []
         for token in tokens:
@@ -109,7 +109,7 @@ class Speech:
 
 def speech_of(source) -> Speech:
     """The :class:`Speech` of a command's checked
-    :class:`~stimuli.designs.speech_audio.AudioSource` (its engine recorded now)."""
+    :class:`~stimuli.designs.speech.speech_audio.AudioSource` (its engine recorded now)."""
     recordings = str(source.recordings) if source.recordings is not None else None
     engine = engine_record(source.name, source.voice)
     return Speech(source.name, source.voice, recordings, tuple(sorted(engine.items())))
@@ -117,7 +117,7 @@ def speech_of(source) -> Speech:
 
 @dataclass(frozen=True)
 class ContinuumStep:
-    """One step of a planned continuum (:class:`stimuli.designs.continuum.Continuum`)."""
+    """One step of a planned continuum (:class:`stimuli.designs.sets.continuum.Continuum`)."""
 
     plan: object  # Continuum
     step: object  # Step
@@ -155,7 +155,7 @@ class ContinuumStep:
         return None
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.continuum import render_step
+        from stimuli.designs.sets.continuum import render_step
 
         render_step(self.plan, self.step, out, settings, face, progress)
         return None  # any audio is the settings' WAV
@@ -186,7 +186,7 @@ class Spoken:
         return self.speech.audio_source().speech(self.token, rate=settings.rate)
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.spoken import render_spoken
+        from stimuli.designs.pipeline.spoken import render_spoken
 
         speech = self._speech(settings)
         render_spoken(self.token, out, settings, speech, face=face, progress=progress)
@@ -198,7 +198,7 @@ class Spoken:
 
 @dataclass(frozen=True)
 class McGurk:
-    """A McGurk pair (:class:`stimuli.designs.mcgurk.Pair`, its ``out`` set per render) with
+    """A McGurk pair (:class:`stimuli.designs.sets.mcgurk.Pair`, its ``out`` set per render) with
     its speech source and the visual token's timing (``source`` or ``default``)."""
 
     pair: object  # Pair
@@ -226,15 +226,15 @@ class McGurk:
         self.speech.check(host)
 
     def prepare(self, out: Path, settings):
-        """(the pair named by ``out``, its :class:`~stimuli.designs.mcgurk.Prepared`)."""
-        from stimuli.designs.mcgurk import prepare_mcgurk
+        """(the pair named by ``out``, its :class:`~stimuli.designs.sets.mcgurk.Prepared`)."""
+        from stimuli.designs.sets.mcgurk import prepare_mcgurk
 
         pair = replace(self.pair, out=Path(out))
         source = self.speech.audio_source()
         return pair, source, prepare_mcgurk([pair], settings, source, self.visual_timing)
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.mcgurk import render_pair
+        from stimuli.designs.sets.mcgurk import render_pair
 
         pair, source, prepared = self.prepare(out, settings)
         render_pair(pair, 0, prepared, settings, source, face, progress)
@@ -266,7 +266,7 @@ class TracksFile:
         return None
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.stimulus import render_stimulus
+        from stimuli.designs.pipeline.stimulus import render_stimulus
 
         render_stimulus(self.tracks, out, settings, face=face, progress=progress,
                         input_label=self.label)  # fmt: skip
@@ -312,7 +312,7 @@ class Timed:
         return None
 
     def render(self, out: Path, settings, face, progress=None):
-        from stimuli.designs.spoken import render_timed
+        from stimuli.designs.pipeline.spoken import render_timed
 
         render_timed(
             self.label, list(self.segments), out, settings, timing=self.timing,

@@ -63,7 +63,7 @@ def plan_lines(design: Design, finished: list[bool] | None = None) -> list[str]:
 
 def finished_flags(design: Design, out_dir: str | Path) -> list[bool]:
     """Which stimuli of ``design`` are finished in ``out_dir`` (read-only; no lock)."""
-    from stimuli.designs.sidecar import software_versions
+    from stimuli.designs.pipeline.sidecar import software_versions
 
     folder = BatchFolder(out_dir)
     keys, _, _ = stimulus_keys(design.stimuli, software_versions())

@@ -76,10 +76,10 @@ def check_backend(workers: int | None, dask: str | None) -> None:
 
 def check_specs(specs: Sequence[StimulusSpec]) -> None:
     """Check every input-text stimulus as the renderer will
-    (:func:`~stimuli.designs.stimulus.check_stimulus`), before anything is written: a bad
+    (:func:`~stimuli.designs.pipeline.stimulus.check_stimulus`), before anything is written: a bad
     input, setting, audio file or face is a one-line error and leaves no folder behind.
     Recipes were checked when they were made (their planners)."""
-    from stimuli.designs.stimulus import check_stimulus
+    from stimuli.designs.pipeline.stimulus import check_stimulus
 
     seen = set()
     for spec in specs:
@@ -115,7 +115,7 @@ def run_specs(
     ``outcome_extra(spec, digests)``: more items for each outcome; ``bar``: a progress bar
     per stimulus on a terminal.
     """
-    from stimuli.designs.sidecar import software_versions
+    from stimuli.designs.pipeline.sidecar import software_versions
 
     check_backend(workers, dask)
     check_specs(specs)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from stimuli.batch.recipes import ContinuumStep, McGurk, Spoken, speech_of
 from stimuli.batch.spec import StimulusSpec
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
 
 
@@ -53,9 +53,9 @@ def utterance_spec(
 
 
 def vcv_specs(tokens, settings: Settings, audio=None) -> list[StimulusSpec]:
-    """A VCV set's tokens (:func:`stimuli.designs.vcv_set.plan_vcv_set`): each at its
+    """A VCV set's tokens (:func:`stimuli.designs.sets.vcv_set.plan_vcv_set`): each at its
     jittered rate, timed by its own speech with ``audio``
-    (:func:`~stimuli.designs.speech_audio.audio_source`), a ``design`` record in its sidecar;
+    (:func:`~stimuli.designs.speech.speech_audio.audio_source`), a ``design`` record in its sidecar;
     identical repetitions are copies of the first (rendered each with PNG frames, which carry
     their stimulus's name)."""
     from stimuli.batch import legacy
@@ -87,7 +87,7 @@ def vcv_specs(tokens, settings: Settings, audio=None) -> list[StimulusSpec]:
 
 
 def continuum_specs(plan) -> list[StimulusSpec]:
-    """A planned continuum's steps (:func:`stimuli.designs.continuum.plan_continuum`); the
+    """A planned continuum's steps (:func:`stimuli.designs.sets.continuum.plan_continuum`); the
     step's sidecar records come from its recipe."""
     from stimuli.batch import legacy
 
@@ -105,10 +105,10 @@ def continuum_specs(plan) -> list[StimulusSpec]:
 
 
 def mcgurk_specs(pairs, settings: Settings, source, visual_timing: str = "source"):
-    """McGurk pairs (:func:`stimuli.designs.mcgurk.plan_mcgurk`) with speech from ``source``;
+    """McGurk pairs (:func:`stimuli.designs.sets.mcgurk.plan_mcgurk`) with speech from ``source``;
     every pair's speech is made and its placement checked here, before anything renders."""
     from stimuli.batch import legacy
-    from stimuli.designs.mcgurk import prepare_mcgurk
+    from stimuli.designs.sets.mcgurk import prepare_mcgurk
 
     prepared = prepare_mcgurk(pairs, settings, source, visual_timing)
     speech = speech_of(source)

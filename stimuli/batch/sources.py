@@ -11,13 +11,13 @@ as inline tables (``{ name = "blur", sigma = 3 }``)::
 A ``degradation`` level (a factor level, or the fixed setting) is ``"none"`` (the stimulus as
 rendered), the name of such a chain, or one spec written inline (``"blur:sigma=6"``).  Every
 spec is checked against ``stimuli/designs/data/degradations.toml``
-(:mod:`stimuli.designs.degrade_specs`) when the design is read.
+(:mod:`stimuli.designs.video.degrade_specs`) when the design is read.
 
 **Audio.**  ``audio = "aba.wav"`` is a mono 16-bit PCM WAV file, relative to the design
 file's folder (or absolute: it is an input, and may be anywhere readable).  It may hold
 naming placeholders (``"wav/{vcv}.wav"``), filled per stimulus.  It may instead name a
 speech source, ``"espeak"``, ``"mbrola"`` or ``"recording"``
-(:data:`stimuli.designs.speech_audio.SOURCES`): each token is then timed by its own speech
+(:data:`stimuli.designs.speech.speech_audio.SOURCES`): each token is then timed by its own speech
 (:mod:`stimuli.batch.speech`).
 """
 
@@ -52,11 +52,11 @@ def _check_chain(specs: tuple) -> None:
 
 
 def read_chains(table: DataTable, section: Any) -> dict[str, tuple]:
-    """``[degradations]`` -> {name: tuple of checked :class:`~stimuli.designs.degrade_specs.Spec`}.
+    """``[degradations]`` -> {name: tuple of checked :class:`~stimuli.designs.video.degrade_specs.Spec`}.
 
     Errors cite the file and key (``degradations.blur3[0]``) and say what is allowed.
     """
-    from stimuli.designs.degrade_specs import make_spec, parse_spec
+    from stimuli.designs.video.degrade_specs import make_spec, parse_spec
 
     if section is None:
         return {}
@@ -101,7 +101,7 @@ def read_chains(table: DataTable, section: Any) -> dict[str, tuple]:
 def parse_degradation(text: str, chains: Mapping[str, tuple]) -> str:
     """A ``degradation`` level: ``none``, a chain's name, or one inline spec (returned in its
     canonical form, ``blur:sigma=6``).  Raises ``Bad`` saying what is allowed."""
-    from stimuli.designs.degrade_specs import parse_spec
+    from stimuli.designs.video.degrade_specs import parse_spec
 
     if text == NONE or text in chains:
         return text
@@ -117,7 +117,7 @@ def parse_degradation(text: str, chains: Mapping[str, tuple]) -> str:
 
 def chain_of(level: str | None, chains: Mapping[str, tuple]) -> tuple:
     """The specs of a level (``()`` for ``none`` or no level)."""
-    from stimuli.designs.degrade_specs import parse_spec
+    from stimuli.designs.video.degrade_specs import parse_spec
 
     if level is None or level == NONE:
         return ()
@@ -140,7 +140,7 @@ def parse_audio(text: str, base_dir: Path) -> str:
     """An ``audio`` value: a speech source's name (``espeak``, ``mbrola``, ``recording``),
     a WAV path (checked, made absolute), or a pattern with placeholders (checked per stimulus
     by :func:`check_wav`).  Raises ``Bad``."""
-    from stimuli.designs.speech_audio import SOURCES
+    from stimuli.designs.speech.speech_audio import SOURCES
 
     if text in SOURCES:
         return text

@@ -4,7 +4,7 @@ A design file's row, a VCV token, a continuum step, a McGurk pair and ``lipstim 
 utterance are all a :class:`StimulusSpec`: where its files go (``folder``/``id`` below the
 output folder), what it says (``text``, or a ``recipe`` for stimuli that are more than a text:
 :mod:`stimuli.batch.recipes`), how it is rendered (``settings``, a frozen
-:class:`~stimuli.designs.stimulus.Settings`) and what is made from the render (a degradation
+:class:`~stimuli.designs.pipeline.stimulus.Settings`) and what is made from the render (a degradation
 chain).  :func:`stimuli.batch.runner.run_specs` renders any list of them; its render key
 (:func:`stimuli.batch.key.render_key`) covers every field that determines the files' bytes.
 """
@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 **Speech.**  ``audio = "espeak"`` (or ``"mbrola"``, or ``"recording"`` with ``recordings =
 "DIR"``) makes each stimulus's audio from its token's own speech, and times the token by
-it, as ``lipstim vcv --audio`` does (:mod:`stimuli.designs.spoken`); ``voice`` picks the
+it, as ``lipstim vcv --audio`` does (:mod:`stimuli.designs.pipeline.spoken`); ``voice`` picks the
 voice (defaults: ``en-us``, ``mb-us1``).  ``audio_offset_ms`` shifts that speech against the
 video as it shifts a WAV.  The source is checked when the design is read (an MBROLA voice
 that is not installed, a missing recording, a TextGrid whose phones are not the token's, a
@@ -11,7 +11,7 @@ token that is not vowel-consonant-vowel), with errors that cite the file and key
 **McGurk pairs.**  ``visual_consonant`` and ``audio_consonant`` (factors or settings; both,
 instead of ``consonant``) make each stimulus the visual token's video with the audio token's
 speech, aligned at the release (``align = "onset"``: at the closure onset) plus
-``audio_offset_ms``, as ``lipstim mcgurk`` does (:mod:`stimuli.designs.mcgurk`).  The vowel
+``audio_offset_ms``, as ``lipstim mcgurk`` does (:mod:`stimuli.designs.sets.mcgurk`).  The vowel
 context is each stimulus's ``vowel`` (``a/g/a`` with ``a/b/a``).  ``visual_timing`` is
 ``source`` (the visual token timed by its own speech, the default) or ``default``.  A pair
 needs a speech source: ``audio = "espeak"``, ``"mbrola"`` or ``"recording"``.  Every
@@ -38,7 +38,7 @@ MCGURK_KEYS = (*PAIR_KEYS, "align", "visual_timing")
 
 def is_source(audio: Any) -> bool:
     """Whether an ``audio`` value names a speech source rather than a WAV file."""
-    from stimuli.designs.speech_audio import SOURCES
+    from stimuli.designs.speech.speech_audio import SOURCES
 
     return isinstance(audio, str) and audio in SOURCES
 
@@ -52,7 +52,7 @@ def where_of(key: str, factors: Mapping, fixed: Mapping, value: Any = None) -> s
 
 
 class _Remembered:
-    """An :class:`~stimuli.designs.speech_audio.AudioSource` that makes each token's speech
+    """An :class:`~stimuli.designs.speech.speech_audio.AudioSource` that makes each token's speech
     once (per rate): checking a design's placements needs the same few tokens again and
     again."""
 
@@ -137,7 +137,7 @@ class SpeechReader:
 
     def speech(self, values: Mapping[str, Any]) -> Speech:
         """The checked :class:`~stimuli.batch.recipes.Speech` of a row."""
-        from stimuli.designs.speech_audio import check_source
+        from stimuli.designs.speech.speech_audio import check_source
 
         source, voice = values["audio"], values.get("voice")
         recordings = values.get("recordings") if source == "recording" else None
@@ -190,7 +190,7 @@ class SpeechReader:
     def pair(self, values: Mapping, settings, sid: str) -> McGurk:
         """The row's :class:`~stimuli.batch.recipes.McGurk`; its placement is checked here
         (speech made once per token, source and rate)."""
-        from stimuli.designs.mcgurk import plan_mcgurk, prepare_mcgurk
+        from stimuli.designs.sets.mcgurk import plan_mcgurk, prepare_mcgurk
 
         speech = self.speech(values)
         vowel = values.get("vowel", "a")
@@ -218,7 +218,7 @@ class SpeechReader:
 def pair_name(values: Mapping[str, Any]) -> tuple[str, str]:
     """(``V-aga_A-aba``, ``visual a/g/a, audio a/b/a``): a McGurk row's name, as ``lipstim
     mcgurk`` names it without the offset, and its input label."""
-    from stimuli.designs.speech_audio import token_name
+    from stimuli.designs.speech.speech_audio import token_name
 
     vowel = values.get("vowel", "a")
     visual = f"{vowel}/{values['visual_consonant']}/{vowel}"

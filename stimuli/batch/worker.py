@@ -3,7 +3,7 @@
 The same :func:`render_task` runs in a local pool process and on a Dask worker.  A task is
 one render and every stimulus made from it: the rendered stimulus itself (when the design has
 it, the ``none`` degradation level) and each degraded version
-(:func:`stimuli.designs.degrade_video.degrade_video` on the rendered video, with the same
+(:func:`stimuli.designs.video.degrade_video.degrade_video` on the rendered video, with the same
 audio placed again).  So a stimulus is rendered once however many degradations it gets; when
 it was finished before, the client sends its files and nothing is rendered.  A continuum
 step, spoken token or McGurk pair is rendered by its recipe (:mod:`stimuli.batch.recipes`),
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from stimuli.designs.stimulus import Settings
+from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
 
 
@@ -131,7 +131,7 @@ def _no_partial_files(folder: Path) -> None:
 
 def _check_inputs(task: Task, worker: dict, state: dict) -> None:
     """The worker's software and input files must be those the client hashed."""
-    from stimuli.designs.stimulus import software_versions
+    from stimuli.designs.pipeline.stimulus import software_versions
 
     versions = state.get("versions")
     if versions is None:
@@ -196,7 +196,7 @@ def _face(task: Task, worker: dict, state: dict):
 
 def placed_audio(settings: Settings, sidecar: dict, audio=None):
     """The stimulus's audio placed on its timeline again, ``(int16 samples, rate)``, exactly as
-    :func:`~stimuli.designs.stimulus.render_stimulus` placed it (checked against its sidecar),
+    :func:`~stimuli.designs.pipeline.stimulus.render_stimulus` placed it (checked against its sidecar),
     or None without audio.  A degraded version gets the same audio.  ``audio`` is the
     :class:`~stimuli.encode.audio.Audio` before placement (a recipe's speech); without it,
     ``settings.audio``'s WAV."""
@@ -229,8 +229,8 @@ def _failure(exc: BaseException) -> dict:
 
 def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
     """Render (or unpack) the task's stimulus, degrade it for each member; -> member results."""
-    from stimuli.designs.degrade_video import degrade_video
-    from stimuli.designs.stimulus import render_stimulus
+    from stimuli.designs.pipeline.stimulus import render_stimulus
+    from stimuli.designs.video.degrade_video import degrade_video
 
     root = tmp / "set"  # laid out like the output folder, so relative paths hold there too
     results: dict[str, dict] = {}

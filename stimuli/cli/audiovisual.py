@@ -91,7 +91,7 @@ def add_parsers(sub, common) -> dict:
 def _mcgurk(args) -> int:
     from stimuli.batch.sets import mcgurk_specs
     from stimuli.cli.sets import finish_folder, speech_source
-    from stimuli.designs.mcgurk import plan_mcgurk
+    from stimuli.designs.sets.mcgurk import plan_mcgurk
 
     check_lists(args)
     source = speech_source(args.source, args.voice, args.recordings)

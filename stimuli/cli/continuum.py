@@ -120,7 +120,7 @@ def add_parsers(sub, common) -> dict:
 def _continuum(args) -> int:
     from stimuli.batch.sets import continuum_specs
     from stimuli.cli.sets import finish_folder
-    from stimuli.designs.continuum import plan_continuum, write_plan
+    from stimuli.designs.sets.continuum import plan_continuum, write_plan
 
     check_lists(args)
     s = settings(args)
@@ -146,7 +146,7 @@ def _render(args) -> int:
     from coarticulation.timebase import fps_string
     from stimuli.batch.recipes import TracksFile
     from stimuli.batch.sets import check_mp4, utterance_spec
-    from stimuli.designs.tracks_file import phonemes_from, read_tracks_file, with_phonemes
+    from stimuli.designs.pipeline.tracks_file import phonemes_from, read_tracks_file, with_phonemes
     from stimuli.encode.files import sha256
     from stimuli.face.loader import load_face
 

@@ -37,7 +37,7 @@ def run_doctor(print_line) -> int:
 
     problems = []
     print_line(f"python      {sys.version.split()[0]} ({sys.executable})")
-    from stimuli.designs.sidecar import PACKAGES
+    from stimuli.designs.pipeline.sidecar import PACKAGES
 
     for name in (p for p in PACKAGES if p != "lipstim"):
         try:

@@ -174,7 +174,7 @@ def _check_rig(args) -> int:
 
 
 def _still(args) -> int:
-    from stimuli.designs.outputs import coded_output
+    from stimuli.designs.pipeline.outputs import coded_output
     from stimuli.encode.frames import write_png
     from stimuli.face.expressions import combine, expression_values
     from stimuli.face.loader import load_face

@@ -1,5 +1,5 @@
 """Options and helpers shared by the ``lipstim`` commands: rendering and audio option groups,
-the :class:`~stimuli.designs.stimulus.Settings` they build, progress bars, the version."""
+the :class:`~stimuli.designs.pipeline.stimulus.Settings` they build, progress bars, the version."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def method_option(p) -> None:
 def render_options(p: argparse.ArgumentParser, method: bool = True) -> None:
     """The rendering options every command that renders speech shares (``method``: and
     ``--method``, for the commands that make their own tracks); their defaults are
-    :class:`~stimuli.designs.stimulus.Settings`' (tested)."""
+    :class:`~stimuli.designs.pipeline.stimulus.Settings`' (tested)."""
     g = p.add_argument_group("rendering")
     face_option(g)
     if method:
@@ -237,9 +237,9 @@ def version() -> str:
 
 
 def settings(args):
-    """The :class:`~stimuli.designs.stimulus.Settings` of the rendering options; the blink
+    """The :class:`~stimuli.designs.pipeline.stimulus.Settings` of the rendering options; the blink
     options are checked here, so a bad one fails before any work."""
-    from stimuli.designs.stimulus import Settings, blink_params
+    from stimuli.designs.pipeline.stimulus import Settings, blink_params
 
     audio = {}
     for key in ("audio_codec", "audio_offset_ms"):

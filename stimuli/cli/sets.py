@@ -145,7 +145,7 @@ def add_parsers(sub, common) -> dict:
 
 def _degradations_help() -> str:
     try:
-        from stimuli.designs.degrade_specs import describe
+        from stimuli.designs.video.degrade_specs import describe
 
         return describe()
     except LipstimError as exc:
@@ -154,7 +154,7 @@ def _degradations_help() -> str:
 
 def _vcv(args) -> int:
     from stimuli.batch.sets import vcv_specs
-    from stimuli.designs.vcv_set import plan_vcv_set
+    from stimuli.designs.sets.vcv_set import plan_vcv_set
 
     check_lists(args)
     source = speech_source(args.audio_source, args.voice, args.recordings)
@@ -167,7 +167,7 @@ def finish_folder(args, paths, run, before=(), after=()) -> int:
     """A set command's end, after the runner: trial lists, validation and review pages for
     ``paths`` (sidecars) in ``args.output``, the summary (``before`` and ``after`` lines
     around it) unless ``--quiet``; returns the exit status."""
-    from stimuli.designs.vcv_set import finish_set
+    from stimuli.designs.sets.vcv_set import finish_set
 
     report = finish_set(args.output, paths, lists=args.lists, seed=args.list_seed)
     if not args.quiet:
@@ -187,7 +187,7 @@ def speech_source(name: str, voice, recordings):
         if recordings is not None:
             raise LipstimError("--recordings needs --audio recording")
         return None
-    from stimuli.designs.speech_audio import audio_source
+    from stimuli.designs.speech.speech_audio import audio_source
 
     return audio_source(name, voice, recordings)
 
@@ -221,7 +221,7 @@ def set_summary(folder: Path, n: int, report: dict, kept: int | None = None) -> 
 
 
 def _degrade(args) -> int:
-    from stimuli.designs.degrade_specs import load_specs, parse_spec
+    from stimuli.designs.video.degrade_specs import load_specs, parse_spec
 
     specs = (load_specs(args.from_file) if args.from_file else []) + [
         parse_spec(s) for s in args.apply
@@ -247,7 +247,7 @@ def _degrade(args) -> int:
 
 
 def _degrade_videos(args, specs, outs, update) -> None:
-    from stimuli.designs.degrade_video import degrade_video, equalise_set
+    from stimuli.designs.video.degrade_video import degrade_video, equalise_set
 
     if args.equalise:
         target = (None, None)
@@ -284,8 +284,8 @@ def _equalise_target(text: str) -> tuple[float, float]:
 
 
 def _review_folder(folder: Path, videos, lists: int, seed: int, quiet: bool) -> int:
-    from stimuli.designs.trials import find_sidecars
-    from stimuli.designs.vcv_set import finish_set
+    from stimuli.designs.quality.trials import find_sidecars
+    from stimuli.designs.sets.vcv_set import finish_set
 
     paths = find_sidecars(folder)
     if videos is not None:

@@ -267,7 +267,7 @@ def _timed_recipe(args):
     and the audio they came with (espeak-ng's, or ``--audio``), as a
     :class:`~stimuli.batch.recipes.Timed` recipe."""
     from stimuli.batch.recipes import Timed
-    from stimuli.designs.speech_audio import retime_stops, retimed_record
+    from stimuli.designs.speech.speech_audio import retime_stops, retimed_record
     from stimuli.encode.audio import Audio, read_wav
     from stimuli.encode.files import sha256
 
@@ -297,7 +297,7 @@ def _timed_recipe(args):
 
 def _demo(args) -> int:
     from stimuli.batch.sets import utterance_spec
-    from stimuli.designs.vcv import vcv_jobs
+    from stimuli.designs.sets.vcv import vcv_jobs
 
     jobs = vcv_jobs(args.consonants.split(","), args.vowels.split(","), args.output)
     s = settings(args)

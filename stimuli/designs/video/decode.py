@@ -6,7 +6,7 @@ limited range in, full range out, bicubic chroma upsampling (swscale puts the ch
 where the encoder sites it, "left": a test checks a decoded one-pixel line stays centred)
 with accurate rounding, and the bit-exact flag, so the same file always gives the same
 pixels.  The result is ``(H, W, 3)`` uint8 R'G'B' in the file's transfer function (BT.709
-OETF for lipstim videos; see :mod:`stimuli.designs.light` to get linear light).
+OETF for lipstim videos; see :mod:`stimuli.designs.video.light` to get linear light).
 """
 
 from __future__ import annotations

@@ -44,14 +44,14 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.validate_measures import (
+from stimuli.designs.quality.validate_measures import (
     StimulusMeasures,
     frames_in,
     measure_stimulus,
     measures_csv,
     nearest_midpoint,
 )
-from stimuli.designs.validate_rules import Condition, Rule, Rules, load_rules
+from stimuli.designs.quality.validate_rules import Condition, Rule, Rules, load_rules
 from stimuli.encode.files import sha256, write_atomic
 from visemes.errors import LipstimError
 

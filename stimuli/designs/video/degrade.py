@@ -1,7 +1,7 @@
 """Image degradations for lip-reading studies, on float64 linear-light frames.
 
 Every function here takes and returns ``(H, W, 3)`` float64 **linear light** (decode with
-:func:`stimuli.designs.light.to_linear`, encode with :func:`~stimuli.designs.light.to_code`).
+:func:`stimuli.designs.video.light.to_linear`, encode with :func:`~stimuli.designs.video.light.to_code`).
 Filters and averages therefore act on light, as the eye receives it, not on code values.
 Which operations actually depend on that (``linear_light`` in the sidecar record):
 
@@ -20,7 +20,7 @@ equalise       yes           affine map of light to a target mean and RMS contra
 =============  ============  ==========================================================
 
 Units: positions and sizes in pixels of the frame; spatial frequency in cycles per face
-(``face_px`` = the face's width in pixels, see :mod:`stimuli.designs.framing`); luminance
+(``face_px`` = the face's width in pixels, see :mod:`stimuli.designs.video.framing`); luminance
 as relative luminance Y in [0, 1] (BT.709 weights); RMS contrast = std(Y) / mean(Y).
 """
 
@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from stimuli.designs.light import BT709_WEIGHTS, decode, encode, luminance
+from stimuli.designs.video.light import BT709_WEIGHTS, decode, encode, luminance
 
 # Gaussian gain exp(-2 pi^2 sigma^2 f^2) = 1/2 at f = HALF_AMPLITUDE / (pi sigma)
 HALF_AMPLITUDE = math.sqrt(math.log(2.0) / 2.0)

@@ -13,15 +13,15 @@ then :func:`finish_set`:
   [1 - 0.05, 1 + 0.05] by ``numpy.random.default_rng(SeedSequence([seed, vowel, consonant,
   repetition]))`` (indices in the order given), recorded under ``design.jitter``;
 * with an audio source (``--audio espeak|mbrola|recording``) every token is timed by its own
-  speech, which is muxed (:mod:`stimuli.designs.spoken`); the sidecar's ``timing`` and
+  speech, which is muxed (:mod:`stimuli.designs.pipeline.spoken`); the sidecar's ``timing`` and
   ``audio`` records say which source, voice and espeak-ng version;
 * each sidecar gets a ``design`` record (set, token, consonant, vowel, repetition); a rerun
   with the same arguments keeps every token already finished with the same render key
   (:mod:`stimuli.batch.key`), untouched, and renders the rest (``--force`` renders
   everything);
-* :func:`finish_set` writes the trial lists (:mod:`stimuli.designs.trials`), the validation
-  report (:mod:`stimuli.designs.validate`), and the contact sheets, track plots and
-  ``index.html`` (:mod:`stimuli.designs.review`).
+* :func:`finish_set` writes the trial lists (:mod:`stimuli.designs.quality.trials`), the validation
+  report (:mod:`stimuli.designs.quality.validate`), and the contact sheets, track plots and
+  ``index.html`` (:mod:`stimuli.designs.quality.review`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.vcv import vcv_jobs
+from stimuli.designs.sets.vcv import vcv_jobs
 from visemes.errors import LipstimError
 
 JITTER_RANGE = 0.05
@@ -130,9 +130,9 @@ def finish_set(
 ) -> dict:
     """Trial lists, validation report, contact sheets, track plots and index page for a
     rendered set in ``out_dir``.  Returns the validation report."""
-    from stimuli.designs.review import review_set
-    from stimuli.designs.trials import load_stimulus, write_trial_lists
-    from stimuli.designs.validate import write_report
+    from stimuli.designs.quality.review import review_set
+    from stimuli.designs.quality.trials import load_stimulus, write_trial_lists
+    from stimuli.designs.quality.validate import write_report
 
     stimuli = [load_stimulus(p) for p in sidecar_paths]
     write_trial_lists(stimuli, out_dir, lists=lists, seed=seed)

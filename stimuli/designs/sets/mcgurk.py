@@ -3,12 +3,12 @@ stated audio-video offsets.
 
 ``lipstim mcgurk --visual g --audio b --context a_a --offsets-ms -100,0,100 -o DIR`` is
 :func:`plan_mcgurk`, then :func:`stimuli.batch.sets.mcgurk_specs` run by the one runner
-(each pair rendered by :func:`render_pair`), then :func:`stimuli.designs.vcv_set.finish_set`.
+(each pair rendered by :func:`render_pair`), then :func:`stimuli.designs.sets.vcv_set.finish_set`.
 
 **Video.** The visual token's tracks.  ``visual_timing="source"`` (default) times them by
 the visual token's own speech from the same source (espeak-ng's synthesis of /aga/, or
 ``aga.TextGrid`` of the recordings), with stops re-timed to their acoustic closure and
-burst (:mod:`stimuli.designs.speech_audio`): the visual token then moves as it would when
+burst (:mod:`stimuli.designs.speech.speech_audio`): the visual token then moves as it would when
 spoken, and a congruent pair at offset 0 is exactly that token's audio-timed stimulus.
 ``visual_timing="default"`` uses lipstim's default duration model instead.
 
@@ -48,8 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.speech_audio import ANCHORS, AudioSource, consonant_span, token_name
-from stimuli.designs.stimulus import Settings, plan_timeline, render_stimulus
+from stimuli.designs.pipeline.stimulus import Settings, plan_timeline, render_stimulus
+from stimuli.designs.speech.speech_audio import ANCHORS, AudioSource, consonant_span, token_name
 from stimuli.encode.audio import OUTPUT_RATE, Audio, resample
 from visemes.errors import LipstimError
 
@@ -313,7 +313,7 @@ def render_pair(
     ``p.out``: the visual token's video with the audio token's speech placed anchor on anchor
     plus the offset, and the sidecar's ``design``, ``timing`` and ``audio`` records; returns
     the sidecar."""
-    from stimuli.designs.sidecar import update_sidecar
+    from stimuli.designs.pipeline.sidecar import update_sidecar
 
     speech, tracks, timing = prepared.speech, prepared.tracks, prepared.timing
     place = prepared.placements[index]

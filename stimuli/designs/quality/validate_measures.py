@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.validate_rules import MEASURES
+from stimuli.designs.quality.validate_rules import MEASURES
 from visemes.errors import LipstimError
 
 

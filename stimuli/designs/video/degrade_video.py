@@ -1,8 +1,8 @@
 """Degrading stimulus videos: decode, apply a chain of degradations, re-encode.
 
 ``degrade_video("out/aba.mp4", "blurred/aba.mp4", [parse_spec("blur:sigma=3")])`` decodes
-every frame with PyAV (:mod:`stimuli.designs.decode`), applies the specs in linear light
-(:mod:`stimuli.designs.degrade_specs`) and writes H.264 through the project's one ffmpeg
+every frame with PyAV (:mod:`stimuli.designs.video.decode`), applies the specs in linear light
+(:mod:`stimuli.designs.video.degrade_specs`) and writes H.264 through the project's one ffmpeg
 writer (:class:`stimuli.encode.ffmpeg.VideoWriter`): the same exact frame rate and the same
 number of frames, the same size unless a crop makes it smaller.
 
@@ -16,7 +16,7 @@ framing for ``auto`` parameters (face width, mouth box).
 
 Audio: when the caller gives the placed samples again (``audio=``, as :mod:`stimuli.batch`
 does from the stimulus's WAV) they are muxed like
-:func:`stimuli.designs.stimulus.render_stimulus` muxes them; otherwise the input's audio
+:func:`stimuli.designs.pipeline.stimulus.render_stimulus` muxes them; otherwise the input's audio
 stream is copied into the output as it is (ffmpeg stream copy: the same packets and
 timestamps, not re-encoded, so the audio-video offset is the input's to the sample), and the
 sidecar's ``audio.carried`` says so; ``audio_offset_ms`` stays the input's.  ``webm=`` also
@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.decode import iter_frames, video_info
-from stimuli.designs.degrade import light_stats
-from stimuli.designs.degrade_specs import Chain, Spec, make_spec
-from stimuli.designs.light import luminance, to_linear
+from stimuli.designs.video.decode import iter_frames, video_info
+from stimuli.designs.video.degrade import light_stats
+from stimuli.designs.video.degrade_specs import Chain, Spec, make_spec
+from stimuli.designs.video.light import luminance, to_linear
 from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from visemes.errors import LipstimError
@@ -66,7 +66,7 @@ def _framing_source(sidecar):
     def get():
         if sidecar is None:
             return None
-        from stimuli.designs.framing import framing_from_sidecar
+        from stimuli.designs.video.framing import framing_from_sidecar
 
         return framing_from_sidecar(sidecar)
 
@@ -100,8 +100,8 @@ def degrade_video(
     Parameters
     ----------
     in_mp4, out_mp4 : input and output videos (different paths; the folder is created).
-    specs : degradations in order (see :func:`stimuli.designs.degrade_specs.parse_spec`).
-    framing : a :class:`~stimuli.designs.framing.Framing` for ``auto`` parameters (default:
+    specs : degradations in order (see :func:`stimuli.designs.video.degrade_specs.parse_spec`).
+    framing : a :class:`~stimuli.designs.video.framing.Framing` for ``auto`` parameters (default:
         from the input's sidecar).
     condition : the label trial lists use (default: the degradation names, ``blur+oval``).
     crf, preset : H.264 settings (default: the input sidecar's crf, else 18; ``veryfast``).

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from stimuli.designs.decode import frames_at
-from stimuli.designs.light import to_code, to_linear
+from stimuli.designs.video.decode import frames_at
+from stimuli.designs.video.light import to_code, to_linear
 from stimuli.encode.files import write_atomic
 from stimuli.encode.frames import write_png
 
@@ -206,7 +206,7 @@ def index_page(
     extra_links: Sequence[tuple[str, str]] = (),
     title: str = "lipstim stimulus set",
 ) -> Path:
-    """Write ``out_dir/index.html`` for ``stimuli`` (:class:`stimuli.designs.trials.Stimulus`);
+    """Write ``out_dir/index.html`` for ``stimuli`` (:class:`stimuli.designs.quality.trials.Stimulus`);
     links whose files exist in ``out_dir`` are listed (trial lists, validation report, lists)."""
     base = Path(out_dir)
     status = {}

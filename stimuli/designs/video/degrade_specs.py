@@ -5,7 +5,7 @@ A spec is a name and parameters, written on the command line as ``NAME:KEY=VALUE
 (``name = "blur"``, ``sigma = 2``).  Names, parameters, types, ranges and defaults come from
 ``stimuli/designs/data/degradations.toml``; an unknown name or key is an error that lists
 the valid ones.  Parameters whose default is ``"auto"`` (face width, mouth box) are filled
-from the stimulus's :class:`~stimuli.designs.framing.Framing` when the chain is built.
+from the stimulus's :class:`~stimuli.designs.video.framing.Framing` when the chain is built.
 
 A :class:`Chain` decodes a frame to linear light once, applies every spec in order, and
 encodes once; :meth:`Chain.records` are what the sidecar records (every parameter as used,
@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from stimuli.designs import degrade
-from stimuli.designs.light import to_code, to_linear
+from stimuli.designs.video import degrade
+from stimuli.designs.video.light import to_code, to_linear
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
 

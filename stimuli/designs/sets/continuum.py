@@ -4,8 +4,8 @@ review pages and validation.
 ``lipstim continuum b d --context a_a --steps 7 -o DIR`` is :func:`plan_continuum`, then
 :func:`stimuli.batch.sets.continuum_specs` run by the one runner (each step rendered by
 :func:`render_step`), then :func:`write_plan` + :func:`finish_continuum`.  How a step's tracks are made (time-aligned
-blending in track space, sweeps) is in :mod:`stimuli.designs.continuum_tracks`; where the steps
-lie (linear, or equal steps of a measured metric) in :mod:`stimuli.designs.continuum_spacing`.
+blending in track space, sweeps) is in :mod:`stimuli.designs.sets.continuum_tracks`; where the steps
+lie (linear, or equal steps of a measured metric) in :mod:`stimuli.designs.sets.continuum_spacing`.
 
 **Axes.**  A continuum has one or two axes, each with its own number of steps (``--steps 7``,
 ``--steps 5x3``; one number applies to every axis):
@@ -50,8 +50,9 @@ from fractions import Fraction
 from pathlib import Path
 
 from coarticulation.tracks import Tracks
-from stimuli.designs.continuum_spacing import Spacing, linear, metrics, space
-from stimuli.designs.continuum_tracks import (
+from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
+from stimuli.designs.sets.continuum_spacing import Spacing, linear, metrics, space
+from stimuli.designs.sets.continuum_tracks import (
     Context,
     Pair,
     Phoneme,
@@ -68,7 +69,6 @@ from stimuli.designs.continuum_tracks import (
     token_tracks,
     track_channels,
 )
-from stimuli.designs.stimulus import Settings, render_stimulus
 from stimuli.encode.files import write_atomic
 from visemes.errors import LipstimError
 
@@ -468,6 +468,6 @@ def write_plan(plan: Continuum) -> list[Path]:
 
 def finish_continuum(plan: Continuum, sidecar_paths, lists: int = 0, seed: int = 0) -> dict:
     """Trial lists, validation report and review pages for a rendered continuum."""
-    from stimuli.designs.vcv_set import finish_set
+    from stimuli.designs.sets.vcv_set import finish_set
 
     return finish_set(plan.out_dir, sidecar_paths, lists=lists, seed=seed)

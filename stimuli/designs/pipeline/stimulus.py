@@ -7,7 +7,7 @@ For ``out/aba.mp4`` it writes, each atomically:
 * ``out/aba_frames/aba_00000.png`` ... (``frames``: png8, png16, tiff16, exr-half, exr-float);
 * ``out/aba.tracks.csv``: the tracks, one row per video frame (``time`` = n / fps);
 * ``out/aba.TextGrid``: phones and events tiers, and with natural blinks a ``blinks`` tier;
-* ``out/aba.json``: the sidecar (:mod:`stimuli.designs.sidecar`).
+* ``out/aba.json``: the sidecar (:mod:`stimuli.designs.pipeline.sidecar`).
 
 Timeline: frame n is shown at n / fps.  ``lead_in_ms`` / ``lead_out_ms`` add neutral (rest
 pose) frames before and after the utterance, and the phoneme times move with them; audio is
@@ -36,9 +36,14 @@ from coarticulation.blending import DEFAULT_METHOD, make_tracks
 from coarticulation.events import events_of
 from coarticulation.timebase import DEFAULT_FPS, fps_string, parse_fps
 from coarticulation.tracks import Tracks
-from stimuli.designs.luminance import Equalisation, solve_exposure
-from stimuli.designs.outputs import coded_output
-from stimuli.designs.sidecar import FORMAT, settings_record, software_versions, write_sidecar
+from stimuli.designs.pipeline.outputs import coded_output
+from stimuli.designs.pipeline.sidecar import (
+    FORMAT,
+    settings_record,
+    software_versions,
+    write_sidecar,
+)
+from stimuli.designs.video.luminance import Equalisation, solve_exposure
 from stimuli.encode import colour
 from stimuli.encode.audio import Audio, place_audio, read_wav
 from stimuli.encode.background import Background
@@ -70,7 +75,7 @@ class Settings:
     ``exr-float``) or None; ``audio`` a WAV path or :class:`~stimuli.encode.audio.Audio`;
     ``audio_offset_ms`` > 0 delays the audio, < 0 advances it.  ``luminance_target`` (0..1)
     replaces ``exposure`` by the exposure that gives that mean luminance
-    (:mod:`stimuli.designs.luminance`).  ``blinks`` is ``"natural"`` or ``"none"``;
+    (:mod:`stimuli.designs.video.luminance`).  ``blinks`` is ``"natural"`` or ``"none"``;
     ``blink_guard_ms`` (None: the table's, 150) is the protected half-window around each
     consonant's start and end, ``blink_seed`` the schedule's seed and ``blink_table`` the
     blink table by name or path (:mod:`coarticulation.blinks`).  ``expression``

@@ -19,7 +19,7 @@ Sources (:data:`SOURCES`; another name is an error listing these):
 **Stops are timed by the acoustics** (:func:`retime_stops`, also used by ``lipstim say``
 when it has audio).  Every stop or affricate (``b d g p t k ch j``) between two non-silent,
 non-stop segments gets the segment [closure onset, burst), both found in the audio
-(:mod:`stimuli.designs.landmarks`): the segment before it ends at the onset, the one after it
+(:mod:`stimuli.designs.speech.landmarks`): the segment before it ends at the onset, the one after it
 starts at the burst.  espeak-ng's events put a voiced stop's end after its burst and
 transition (45 ms after it for /aba/) and a voiceless stop's silent closure inside the vowel
 before it (41 ms for /apa/), so without this the lips would open well after the sound does.
@@ -33,7 +33,7 @@ import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from stimuli.designs.landmarks import LandmarkParams, StopLandmarks, find_stop, load_params
+from stimuli.designs.speech.landmarks import LandmarkParams, StopLandmarks, find_stop, load_params
 from stimuli.encode.audio import Audio, read_wav
 from stimuli.encode.files import sha256
 from visemes.errors import LipstimError
@@ -299,7 +299,7 @@ def speech_audio(
     landmarks = found.get(first) if first == last else None
     if landmarks is not None:
         onset, release = landmarks.onset_s, landmarks.release_s
-        method = "acoustic: closure onset and burst (stimuli/designs/landmarks.py)"
+        method = "acoustic: closure onset and burst (stimuli/designs/speech/landmarks.py)"
     else:
         onset, release = segments[first].start, segments[last].end
         method = "segment boundaries (no stop closure to detect)"

@@ -2,12 +2,12 @@
 (espeak-ng's synthesis, a recording and its TextGrid) and that audio is muxed unshifted, so
 the lips and the sound agree.
 
-The sidecar gets, besides what :func:`~stimuli.designs.stimulus.render_stimulus` writes:
+The sidecar gets, besides what :func:`~stimuli.designs.pipeline.stimulus.render_stimulus` writes:
 
 * ``timing``: where the segments came from (``source`` espeak / mbrola / textgrid /
   segments / recording, the voice and espeak-ng version, files and their sha256);
 * ``audio.source``: the audio's source instead of ``"samples"``, and ``audio.speech``: the
-  :class:`~stimuli.designs.speech_audio.SpeechAudio` record (anchors, detector, the segments
+  :class:`~stimuli.designs.speech.speech_audio.SpeechAudio` record (anchors, detector, the segments
   as the source gave them) when there is one.
 """
 
@@ -18,8 +18,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from coarticulation.blending import make_tracks
-from stimuli.designs.sidecar import update_sidecar
-from stimuli.designs.stimulus import Settings, render_stimulus
+from stimuli.designs.pipeline.sidecar import update_sidecar
+from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
 from stimuli.encode.audio import Audio
 
 
@@ -64,7 +64,7 @@ def render_spoken(
     face=None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict:
-    """Render ``text`` timed by its :class:`~stimuli.designs.speech_audio.SpeechAudio`
+    """Render ``text`` timed by its :class:`~stimuli.designs.speech.speech_audio.SpeechAudio`
     ``speech``, with that speech as the audio; returns the sidecar."""
     return render_timed(
         text, speech.segments, out, settings, timing=speech.timing_record(), audio=speech.audio,

@@ -1,0 +1,1 @@
+"""One stimulus end to end: its settings, rendering, sidecar and the inputs that time it."""

@@ -1,0 +1,1 @@
+"""Quality and export: validation, review pages and trial lists."""

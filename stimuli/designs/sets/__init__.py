@@ -1,0 +1,1 @@
+"""The set builders: VCV sets, continua and McGurk sets, planned before anything renders."""

@@ -1,0 +1,1 @@
+"""Speech audio: synthesis and recordings, the stop detector, stop re-timing."""

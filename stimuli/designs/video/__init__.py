@@ -1,0 +1,1 @@
+"""Video after rendering: degradations, decoding, framing, light and luminance."""
