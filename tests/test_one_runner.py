@@ -125,3 +125,52 @@ def test_a_folder_of_the_previous_version_is_kept_where_its_key_holds(tmp_path):
     # the adopted stimulus now has this version's key: the next run keeps both
     proc = run_lipstim(*args)
     assert "rendered 0, kept 2" in proc.stdout, proc.stdout
+
+
+class _Handed(Exception):
+    """Raised by the stand-in runner once it has the specs (nothing renders)."""
+
+
+def test_every_command_hands_its_specs_to_the_one_runner(tmp_path, monkeypatch):
+    import ctypes.util
+
+    from coarticulation.blending import make_tracks
+    from stimuli.batch import run as batch_run
+    from stimuli.batch import runner
+    from stimuli.cli.main import main
+    from visemes.parse import segments_from_input
+
+    handed = []
+
+    def stand_in(specs, out_dir, **kw):
+        handed.append((len(specs), {type(s.recipe).__name__ for s in specs}))
+        raise _Handed
+
+    monkeypatch.setattr(runner, "run_specs", stand_in)
+    monkeypatch.setattr(batch_run, "run_specs", stand_in)
+    tracks = tmp_path / "t.tracks.csv"
+    tracks.write_text(make_tracks(segments_from_input("a/b/a"), fps="30").to_csv())
+    design = tmp_path / "d.toml"
+    design.write_text(DESIGN)
+    commands = {
+        "say": (["say", "a/b/a", "-o", tmp_path / "s" / "aba.mp4"], (1, {"NoneType"})),
+        "demo": (["demo", "-o", tmp_path / "demo"], (3, {"NoneType"})),
+        "render": (["render", tracks, "-o", tmp_path / "r" / "x.mp4"], (1, {"TracksFile"})),
+        "vcv": (["vcv", "--consonants", "b,d", "--vowels", "a", "-o", tmp_path / "v"],
+                (2, {"NoneType"})),
+        "continuum": (["continuum", "b", "d", "--steps", "3", "-o", tmp_path / "c"],
+                      (3, {"ContinuumStep"})),
+        "batch": (["batch", design, "-o", tmp_path / "b"], (1, {"NoneType"})),
+    }  # fmt: skip
+    if ctypes.util.find_library("espeak-ng") is not None:
+        commands["mcgurk"] = (["mcgurk", "--visual", "g", "--audio", "b", "-o", tmp_path / "m"],
+                              (1, {"McGurk"}))  # fmt: skip
+        commands["say --timing espeak"] = (
+            ["say", "a/b/a", "--timing", "espeak", "-o", tmp_path / "e" / "aba.mp4"],
+            (1, {"Timed"}),
+        )
+    for name, (argv, want) in commands.items():
+        handed.clear()
+        with pytest.raises(_Handed):
+            main([str(a) for a in argv])
+        assert handed == [want], name
