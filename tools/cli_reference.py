@@ -9,7 +9,7 @@ Everything per command comes from ``stimuli.cli.main.build_parser()``: the one-l
 the description, the usage, one options table per argument group, the epilog (its examples)
 and any text the command adds to its ``--help`` (``degrade`` lists its degradations).  Only
 the introduction (exit codes, ``--quiet``, progress bars, ``LIPSTIM_GL``) is written here.
-``tests/test_cli_reference.py`` regenerates the file in memory and fails when the committed
+``tests/stimuli/cli/test_cli_reference.py`` regenerates the file in memory and fails when the committed
 one differs, so the reference cannot go stale.
 
 The usage lines are formatted at a fixed width (``WIDTH``), not the terminal's, so the output
@@ -32,7 +32,7 @@ INTRO = """\
 
 Every `lipstim` command, with its options and examples. This file is generated from the
 command's own parser by `tools/cli_reference.py` (`python tools/cli_reference.py` rewrites it;
-`tests/test_cli_reference.py` fails when it is out of date), so it says exactly what
+`tests/stimuli/cli/test_cli_reference.py` fails when it is out of date), so it says exactly what
 `lipstim COMMAND --help` says. For walk-throughs see the [README](../README.md),
 [designs.md](designs.md) (VCV, McGurk, continuum sets, degradations, trial lists),
 [batch.md](batch.md) (whole experiments), [faces.md](faces.md) (faces, rigs, stills) and

@@ -1,5 +1,5 @@
 """Print the articulatory facts of docs/coarticulation.md, measured on the posed default face,
-for every blending method (the numbers behind tests/test_coart_facts.py).
+for every blending method (the numbers behind tests/coarticulation/test_coart_facts.py).
 
 Run from the repository root:  python tools/coarticulation_facts.py [--fps 30] [--rate 1]
 """

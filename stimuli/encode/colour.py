@@ -13,7 +13,7 @@ curves are steep), which the renderer's resolve pass interpolates on the GPU, an
 256-entry inverse of each 8-bit encoding.  Tests verify the tables against colour-science's
 own functions and the rendered code values against the standards' formulas.
 
-The tables are kept in lipstim's disk cache (:mod:`visemes.cache`, ``colour/``), keyed by
+The tables are kept in lipstim's disk cache (:mod:`stimuli.cache`, ``colour/``), keyed by
 the transfer, the table size, how it is sampled (:data:`TABLE_SCHEME`) and colour-science's
 version.  Importing colour-science takes 0.6-1 s (it imports matplotlib); a process whose
 tables are cached never imports it (a short ``lipstim say``: 3.7 s with it, 3.2 s
@@ -27,7 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from visemes.cache import cached_array
+from stimuli.cache import cached_array
 from visemes.errors import LipstimError
 
 TABLE_SIZE = 4096

@@ -69,7 +69,7 @@ def head_geometry(idx: dict, bag: int, below_mm: float, subdivisions: int) -> di
     of the landmark vertices, and ``mirrored`` (R, 2): ``NAME_r`` -> the mirror vertex of
     ``NAME_l``, for each ``_l`` landmark without its ``_r``.
     """
-    from visemes.cache import cached_array
+    from stimuli.cache import cached_array
 
     mirrored = sorted(k[:-2] + "_r" for k in idx if k.endswith("_l") and k[:-2] + "_r" not in idx)
     key_src = json.dumps(

@@ -29,7 +29,7 @@ lipstim's interpretation (not from the papers): a collapse ``u -> v`` is allowed
 
 The presets (``stimuli/render/data/detail.toml``) give the limits in output pixels; the
 renderer converts them to mm at the face.  Reductions are cached on disk by a hash of all
-their inputs (:mod:`visemes.cache`: ``$LIPSTIM_CACHE``, else ``$XDG_CACHE_HOME/lipstim``,
+their inputs (:mod:`stimuli.cache`: ``$LIPSTIM_CACHE``, else ``$XDG_CACHE_HOME/lipstim``,
 else ``~/.cache/lipstim``); the same inputs always give the same triangles, cached or not.
 
 No OpenGL here; :class:`stimuli.render.renderer.FaceRenderer` uses the result.
@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from visemes.cache import cached_array
+from stimuli.cache import cached_array
 from visemes.datafiles import load_table
 from visemes.errors import LipstimError
 
@@ -146,7 +146,7 @@ def reference_pose_values(channels: Sequence[str], presets: str | Path = "detail
 
 
 def _cached(key: str, n_vertices: int, compute) -> np.ndarray:
-    """``compute()`` through the disk cache (:mod:`visemes.cache`, ``detail/``): a cached
+    """``compute()`` through the disk cache (:mod:`stimuli.cache`, ``detail/``): a cached
     array that is not a valid (K, 3) int64 index array for ``n_vertices`` is recomputed."""
 
     def valid(faces: np.ndarray) -> bool:

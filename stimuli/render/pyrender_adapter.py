@@ -2,7 +2,7 @@
 
 lipstim uses pyrender for what it does well, creating EGL device and OSMesa contexts
 (:mod:`pyrender.platforms`), and draws with its own program (:mod:`stimuli.render.renderer`,
-:mod:`stimuli.render.shaders`).  Workarounds owned here (tested in ``tests/test_render.py``):
+:mod:`stimuli.render.shaders`).  Workarounds owned here (tested in ``tests/stimuli/render/test_render.py``):
 
 * ``PYOPENGL_PLATFORM`` is bound before OpenGL is imported (:mod:`stimuli.render.platform`).
 * ``import pyrender`` imports its pyglet viewer, which needs X libraries: a stand-in module

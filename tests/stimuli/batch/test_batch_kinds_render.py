@@ -26,7 +26,7 @@ needs_espeak = pytest.mark.skipif(
 SET_LEVEL = ("batch-report.json", "batch-design.toml", "conditions.csv", "timeline.json",
              "stimuli.csv")  # fmt: skip
 # The tests' detector reads the burst to the 1 ms frame that holds it, lipstim's to 0.5 ms
-# (tests/test_designs_mcgurk.py, which also finds AAC's burst within this).
+# (tests/stimuli/designs/test_designs_mcgurk.py, which also finds AAC's burst within this).
 TOLERANCE_MS = 1.5
 FPS = 30
 

@@ -1,7 +1,7 @@
 """Natural eye blinks (coarticulation/blinks.py): the schedule's rate, durations and profile,
 the protected windows around consonants, seeds, the eyelid channels, the table's checks, and
 what the stimulus pipeline makes of them (tracks; Settings checks).  No rendering here: see
-tests/test_blinks_render.py."""
+tests/stimuli/designs/test_blinks_render.py."""
 
 from __future__ import annotations
 

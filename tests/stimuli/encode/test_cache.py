@@ -1,4 +1,4 @@
-"""lipstim's disk cache (visemes/cache.py) and the colour tables kept in it: the same arrays
+"""lipstim's disk cache (stimuli/cache.py) and the colour tables kept in it: the same arrays
 to the bit, cached or not; a damaged or implausible entry is computed again; a process
 whose tables are cached never imports colour-science."""
 
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from conftest import run_python
+from stimuli.cache import cached_array
 from stimuli.encode import colour
-from visemes.cache import cached_array
 
 pytestmark = pytest.mark.render  # the subprocess below imports the renderer's modules
 

@@ -1,6 +1,6 @@
 """Continua in track space: endpoints, time-aligned blending, spacing, sweeps, names.
 
-No rendering here (tests/test_continuum_e2e.py renders); the face is posed and measured
+No rendering here (tests/stimuli/designs/test_continuum_e2e.py renders); the face is posed and measured
 through the real muscle model, and the endpoints are compared with what the real
 ``lipstim tracks`` command writes."""
 

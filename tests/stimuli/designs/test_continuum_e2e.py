@@ -36,7 +36,7 @@ def sha(path) -> str:
 def one_d(tmp_path_factory):
     folder = tmp_path_factory.mktemp("continuum") / "aba-ada"
     # --blinks none: the endpoints' tracks files are compared byte for byte with lipstim
-    # tracks (which has no eyelid channels); tests/test_blinks_render.py blinks a continuum
+    # tracks (which has no eyelid channels); tests/stimuli/designs/test_blinks_render.py blinks a continuum
     proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
                        "--lists", "3", "--blinks", "none", "-o", folder)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -234,7 +234,7 @@ def round_trip(tmp_path_factory):
     assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.csv").returncode == 0
     assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.json").returncode == 0
     # --blinks none: the rendered tracks files are compared byte for byte with lipstim tracks's
-    # (tests/test_blinks_render.py checks that say and render blink alike)
+    # (tests/stimuli/designs/test_blinks_render.py checks that say and render blink alike)
     runs = {
         "say": ("say", "a/b/a", "-o", folder / "say.mp4", *SMALL),
         "csv": ("render", folder / "x.csv", "-o", folder / "csv.mp4", *SMALL),

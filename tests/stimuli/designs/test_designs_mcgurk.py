@@ -26,7 +26,7 @@ FPS = 30
 OFFSETS = (-100, 0, 100)
 # The test's detector works in 1 ms frames, so it reads the burst as the start of the 1 ms
 # frame that holds it (up to 1 ms early); lipstim's detector, which placed the audio, reads
-# it to within 0.5 ms (tests/test_designs_speech_audio.py).  Together: 1.5 ms.
+# it to within 0.5 ms (tests/stimuli/designs/test_designs_speech_audio.py).  Together: 1.5 ms.
 TOLERANCE_MS = 1.5
 
 

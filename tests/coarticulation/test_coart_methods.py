@@ -13,7 +13,7 @@ from coarticulation.blending import make_tracks
 from visemes.inventory import load_inventory
 from visemes.parse import segments_from_input
 
-DATA = Path(__file__).resolve().parents[1] / "coarticulation" / "data"
+DATA = Path(__file__).resolve().parents[2] / "coarticulation" / "data"
 
 
 def test_cohen_massaro_is_the_published_weighted_mean():

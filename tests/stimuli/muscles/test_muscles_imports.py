@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-PKG = Path(__file__).resolve().parents[2] / "stimuli" / "muscles"
+PKG = Path(__file__).resolve().parents[3] / "stimuli" / "muscles"
 ALLOWED = {"numpy", "scipy", "__future__"} | set(sys.stdlib_module_names)
 FIRST_PARTY = {"visemes.errors"}  # a leaf: the standard library only
 
