@@ -102,10 +102,19 @@ def audio_digest(audio) -> dict | None:
     return {"samples_sha256": hashlib.sha256(samples.tobytes()).hexdigest(), "rate_hz": audio.rate}
 
 
+# The stop detector's module as the previous version's sidecars (and so its keys) named it,
+# before stimuli/designs/ was split into sub-packages.
+DETECTOR_THEN = "stimuli/designs/landmarks.py"
+DETECTOR_NOW = "stimuli/designs/speech/landmarks.py"
+
+
 def speech_record(speech) -> dict | None:
+    """A :class:`~stimuli.designs.speech.speech_audio.SpeechAudio` as that version keyed it:
+    its samples' digest and its record, the detector's module under its old path."""
     if speech is None:
         return None
-    return {**audio_digest(speech.audio), "record": speech.record}
+    record = json.loads(json.dumps(speech.record).replace(DETECTOR_NOW, DETECTOR_THEN))
+    return {**audio_digest(speech.audio), "record": record}
 
 
 def _settings(settings) -> dict:
