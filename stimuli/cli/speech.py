@@ -243,9 +243,8 @@ def _say(args) -> int:
     return 0
 
 
-def _check_timing_flags(args) -> None:
-    if args.input is None and args.textgrid is None and args.segments is None:
-        raise LipstimError("give INPUT (e.g. a/b/a), --textgrid FILE or --segments FILE")
+def _check_tier_flags(args) -> None:
+    """``--tier``, ``--word-tier`` and ``--spn`` are for a TextGrid only."""
     for flag, value in (
         ("--tier", args.tier),
         ("--word-tier", args.word_tier),
@@ -253,6 +252,12 @@ def _check_timing_flags(args) -> None:
     ):
         if value is not None and args.textgrid is None:
             raise LipstimError(f"{flag} applies to --textgrid FILE only")
+
+
+def _check_timing_flags(args) -> None:
+    if args.input is None and args.textgrid is None and args.segments is None:
+        raise LipstimError("give INPUT (e.g. a/b/a), --textgrid FILE or --segments FILE")
+    _check_tier_flags(args)
     if args.timing == "espeak" and args.audio is not None:
         raise LipstimError(
             "--timing espeak makes its own audio; drop --audio FILE.wav (or use --timing "
@@ -328,14 +333,7 @@ examples:
 
 
 def _phonemes(args) -> int:
-
-    for flag, value in (
-        ("--tier", args.tier),
-        ("--word-tier", args.word_tier),
-        ("--spn", args.spn),
-    ):
-        if value is not None and args.textgrid is None:
-            raise LipstimError(f"{flag} applies to --textgrid FILE only")
+    _check_tier_flags(args)
     if args.audio is not None and args.timing != "espeak":
         raise LipstimError("--audio needs --timing espeak (the other timings make no audio)")
     timed = _timed_segments(args)
