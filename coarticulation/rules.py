@@ -331,3 +331,11 @@ def load_rules(name_or_path: str | Path, targets: TargetTable) -> RuleSet:
         groups=MappingProxyType(groups),
         extra_dominance=MappingProxyType(extra),
     )
+
+
+def track_channels() -> tuple:
+    """The tracks' channels with their ranges (:class:`visemes.targets.Channel`): the shipped
+    target table's and the shipped rules table's extra ones, in column order."""
+    from visemes.targets import load_targets
+
+    return load_rules("rules", load_targets()).channels

@@ -18,7 +18,7 @@ def test_import_linter_contracts_hold():
     exe = shutil.which("lint-imports") or str(ROOT / ".venv/bin/lint-imports")
     proc = subprocess.run([exe], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "4 kept, 0 broken" in proc.stdout
+    assert "5 kept, 0 broken" in proc.stdout
 
 
 def test_top_level_layout():

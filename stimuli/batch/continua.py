@@ -93,14 +93,10 @@ class ContinuumDesign:
 def read_continuum(table: DataTable, section: Any) -> ContinuumDesign | None:
     """``[continuum]`` -> :class:`ContinuumDesign` (None without the table); every value is
     checked here, with errors that cite the file and key."""
+    from coarticulation.rules import track_channels
     from stimuli.designs.sets.continuum import MAX_AXES, parse_steps
     from stimuli.designs.sets.continuum_spacing import spacings
-    from stimuli.designs.sets.continuum_tracks import (
-        parse_context,
-        parse_sweep,
-        phoneme,
-        track_channels,
-    )
+    from stimuli.designs.sets.continuum_tracks import parse_context, parse_sweep, phoneme
 
     if section is None:
         return None

@@ -41,7 +41,7 @@ def read_tracks_file(path: str | Path, fps: str | Fraction | None = None, face=N
     the known channels.
     """
     from coarticulation.blinks import CHANNELS as LID_CHANNELS
-    from stimuli.designs.sets.continuum_tracks import track_channels
+    from coarticulation.rules import track_channels
     from visemes.targets import Channel
 
     path = Path(path)

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+from coarticulation.rules import track_channels
 from coarticulation.tracks import Tracks
 from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
 from stimuli.designs.sets.continuum_spacing import Spacing, linear, metrics, space
@@ -67,7 +68,6 @@ from stimuli.designs.sets.continuum_tracks import (
     token_name,
     token_text,
     token_tracks,
-    track_channels,
 )
 from stimuli.encode.files import write_atomic
 from visemes.errors import LipstimError

@@ -278,15 +278,6 @@ class Sweep:
         }
 
 
-def track_channels() -> tuple:
-    """The tracks' channels with their ranges (:class:`visemes.targets.Channel`): the shipped
-    target table's and the rules table's extra ones, in column order."""
-    from coarticulation.rules import load_rules
-    from visemes.targets import load_targets
-
-    return load_rules("rules", load_targets()).channels
-
-
 def dimensions(channels: Sequence, table: str = "continuum") -> dict[str, tuple[str, ...]]:
     """Sweepable names -> channels: every channel, every bilateral muscle (``risorius``),
     and the named dimensions of ``stimuli/designs/data/continuum.toml``, checked against
