@@ -180,7 +180,9 @@ class BatchFolder:
         sidecar = json.loads(path.read_text(encoding="utf-8"))
         if all(sidecar.get(k) == v for k, v in annotation.items()):
             return False
-        data = (json.dumps(sidecar | annotation, indent=2, sort_keys=True) + "\n").encode()
+        from stimuli.designs.pipeline.sidecar import sidecar_text
+
+        data = sidecar_text(sidecar | annotation).encode()
         marker = self.read_marker(stimulus_id)
         self.marker_path(stimulus_id).unlink(missing_ok=True)  # unfinished until rewritten
         write_atomic(path, data)

@@ -25,7 +25,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from stimuli.batch.folder import BatchFolder
@@ -46,7 +46,6 @@ class Run:
     renders: int = 0
     seconds: float = 0.0
     interrupted: bool = False
-    extra: dict = field(default_factory=dict)
 
     def count(self, status: str) -> int:
         return sum(o["status"] == status for o in self.outcomes)

@@ -54,7 +54,8 @@ def utterance_spec(
 
 def vcv_specs(tokens, settings: Settings, audio=None) -> list[StimulusSpec]:
     """A VCV set's tokens (:func:`stimuli.designs.sets.vcv_set.plan_vcv_set`): each at its
-    jittered rate, timed by its own speech with ``audio``
+    jittered rate (a recording's files are checked when the runner hashes them), timed by its
+    own speech with ``audio``
     (:func:`~stimuli.designs.speech.speech_audio.audio_source`), a ``design`` record in its sidecar;
     identical repetitions are copies of the first (rendered each with PNG frames, which carry
     their stimulus's name)."""
@@ -69,9 +70,9 @@ def vcv_specs(tokens, settings: Settings, audio=None) -> list[StimulusSpec]:
         s = replace(settings, rate=round(settings.rate * t.rate_factor, 6))
         copy_of = t.copy_of if not settings.frames else None
         design = replace(t, copy_of=copy_of).design()
-        spoken = None if audio is None else audio.speech(t.text, rate=s.rate)  # checked now
 
-        def old_key(text=t.text, design=design, s=s, spoken=spoken):
+        def old_key(text=t.text, design=design, s=s):  # only for a folder of that version
+            spoken = None if audio is None else audio.speech(text, rate=s.rate)
             return legacy.vcv_key(text, design, s, spoken)
 
         specs.append(

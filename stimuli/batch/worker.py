@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+from stimuli.designs.pipeline.sidecar import sidecar_text
 from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
 
@@ -109,18 +110,17 @@ def _renamed(files: dict[str, bytes], old: str, new: str) -> dict[str, bytes]:
     sidecar["files"] = {k: rename(v) for k, v in sidecar["files"].items()}
     sidecar["sha256"] = {rename(k): v for k, v in sidecar["sha256"].items()}
     out = {rename(k): v for k, v in files.items() if k != f"{old}.json"}
-    out[f"{new}.json"] = (json.dumps(sidecar, indent=2, sort_keys=True) + "\n").encode()
+    out[f"{new}.json"] = sidecar_text(sidecar).encode()
     return out
 
 
 def _annotated(files: dict[str, bytes], stimulus_id: str, annotation: dict | None) -> dict:
-    """``files`` with ``annotation``'s records set in the sidecar (written as the stages
-    write sidecars: sorted keys, two-space indent)."""
+    """``files`` with ``annotation``'s records set in the sidecar."""
     if not annotation:
         return files
     name = f"{stimulus_id}.json"
     sidecar = json.loads(files[name]) | annotation
-    return {**files, name: (json.dumps(sidecar, indent=2, sort_keys=True) + "\n").encode()}
+    return {**files, name: sidecar_text(sidecar).encode()}
 
 
 def _no_partial_files(folder: Path) -> None:
@@ -235,6 +235,7 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
     root = tmp / "set"  # laid out like the output folder, so relative paths hold there too
     results: dict[str, dict] = {}
     s = task.settings
+    degraded = any(m.degradation for m in task.members)  # they need the audio placed again
     start = time.perf_counter()
     if task.source_files is not None:  # finished before: degrade its files, do not render
         source = root / f"{task.source_stem}.mp4"
@@ -243,8 +244,7 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
             (source.parent / name).parent.mkdir(parents=True, exist_ok=True)
             (source.parent / name).write_bytes(data)
         how = "finished"
-        needs_audio = any(m.degradation for m in task.members)
-        speech = task.recipe.audio(s) if task.recipe is not None and needs_audio else None
+        speech = task.recipe.audio(s) if task.recipe is not None and degraded else None
     else:
         source = root / f"{task.source_stem}.mp4" if task.source_stem else None
         source = source or tmp / "not-kept" / f"{task.id}.mp4"
@@ -266,7 +266,6 @@ def _make(task: Task, tmp: Path, state: dict, worker: dict) -> tuple[dict, str]:
                 files = _renamed(files, source.stem, m.id)
             results[m.id] = {"ok": True, "files": _annotated(files, m.id, m.annotation)}
             results[m.id]["seconds"] = round(time.perf_counter() - start, 3)
-    degraded = any(m.degradation for m in task.members)
     audio = placed_audio(s, json.loads(sidecar_path.read_bytes()), speech) if degraded else None
     for m in task.members:
         if not m.degradation:

@@ -63,9 +63,14 @@ def settings_record(settings) -> dict:
     return out
 
 
+def sidecar_text(sidecar: dict) -> str:
+    """A sidecar as every stage writes it: JSON, sorted keys, two-space indent, a newline."""
+    return json.dumps(sidecar, indent=2, sort_keys=True) + "\n"
+
+
 def write_sidecar(path: Path, sidecar: dict) -> Path:
-    """Write the sidecar JSON (sorted keys, indented), atomically."""
-    return write_atomic(path, json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+    """Write the sidecar JSON (:func:`sidecar_text`), atomically."""
+    return write_atomic(path, sidecar_text(sidecar))
 
 
 def update_sidecar(path: Path, changes: dict) -> dict:

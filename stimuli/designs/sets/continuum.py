@@ -51,6 +51,7 @@ from pathlib import Path
 
 from coarticulation.rules import track_channels
 from coarticulation.tracks import Tracks
+from stimuli.designs.pipeline.sidecar import write_sidecar
 from stimuli.designs.pipeline.stimulus import Settings, render_stimulus
 from stimuli.designs.sets.continuum_spacing import Spacing, linear, metrics, space
 from stimuli.designs.sets.continuum_tracks import (
@@ -422,7 +423,7 @@ def render_step(
     lead_in_s = float(Fraction(sidecar["lead_in_frames"]) / Fraction(sidecar["fps"]))
     sidecar["continuum"] = step_record(plan, step, face, lead_in_s)
     sidecar["design"] = design_record(plan, step)
-    write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
+    write_sidecar(out.with_suffix(".json"), sidecar)
     return sidecar
 
 
