@@ -159,3 +159,14 @@ def tracks_digest(tracks) -> str:
     h = hashlib.sha256(json.dumps(head, sort_keys=True, default=str).encode())
     h.update(np.ascontiguousarray(tracks.values, dtype=np.float64).tobytes())
     return h.hexdigest()
+
+
+def audio_digest(audio) -> dict | None:
+    """sha256 (hex) and rate of an :class:`~stimuli.encode.audio.Audio`'s samples (None
+    for None)."""
+    if audio is None:
+        return None
+    import numpy as np
+
+    samples = np.ascontiguousarray(audio.samples)
+    return {"samples_sha256": hashlib.sha256(samples.tobytes()).hexdigest(), "rate_hz": audio.rate}

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+from functools import lru_cache
 
 from stimuli.batch.folder import BatchFolder
-from stimuli.batch.key import tracks_digest
+from stimuli.batch.key import audio_digest, tracks_digest
 from stimuli.batch.spec import StimulusSpec
 from stimuli.encode.files import sha256
 from visemes.errors import LipstimError
@@ -83,23 +84,19 @@ def face_fingerprint(face) -> str:
     return h.hexdigest()
 
 
-def _face(settings) -> dict:
-    from stimuli.designs.pipeline.stimulus import face_table
+@lru_cache(maxsize=6)
+def _fingerprint(face_name: str) -> str:
+    """:func:`face_fingerprint` of the loader's face (cached as the loader caches it)."""
     from stimuli.face.loader import load_face
 
-    face = load_face(settings.face)
-    return {"name": settings.face, "fingerprint": face_fingerprint(face),
+    return face_fingerprint(load_face(face_name))
+
+
+def _face(settings) -> dict:
+    from stimuli.designs.pipeline.stimulus import face_table
+
+    return {"name": settings.face, "fingerprint": _fingerprint(settings.face),
             "table": face_table(settings)}  # fmt: skip
-
-
-def audio_digest(audio) -> dict | None:
-    """sha256 (hex) and rate of an :class:`~stimuli.encode.audio.Audio`'s samples."""
-    if audio is None:
-        return None
-    import numpy as np
-
-    samples = np.ascontiguousarray(audio.samples)
-    return {"samples_sha256": hashlib.sha256(samples.tobytes()).hexdigest(), "rate_hz": audio.rate}
 
 
 # The stop detector's module as the previous version's sidecars (and so its keys) named it,

@@ -294,7 +294,7 @@ class Timed:
     def record(self) -> dict:
         import dataclasses
 
-        from stimuli.batch.legacy import audio_digest
+        from stimuli.batch.key import audio_digest
 
         return {
             "kind": self.kind,

@@ -10,7 +10,6 @@ only the set's records in its sidecar (``design``) differ.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,14 +17,6 @@ from stimuli.batch.recipes import ContinuumStep, McGurk, Spoken, speech_of
 from stimuli.batch.spec import StimulusSpec
 from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
-
-
-def folder_of(outs: Sequence[Path]) -> Path:
-    """The one folder a set's files go to."""
-    folders = {Path(o).parent for o in outs}
-    if len(folders) != 1:
-        raise LipstimError(f"a set's stimuli go to one folder, not {len(folders)}")
-    return folders.pop()
 
 
 def check_mp4(out: str | Path) -> Path:
@@ -120,9 +111,8 @@ def mcgurk_specs(pairs, settings: Settings, source, visual_timing: str = "source
             return legacy.pair_key(p, place, prepared, settings, source.name)
 
         recipe = McGurk(p, speech, prepared.visual_timing)
-        label = f"visual {p.visual}, audio {p.audio}"
         levels = {"visual": p.visual, "audio": p.audio, "offset_ms": p.offset_ms}
         s = replace(settings, audio_offset_ms=p.offset_ms)  # as a design's row has it
-        specs.append(StimulusSpec(p.out.stem, "", label, levels, s, recipe=recipe,
+        specs.append(StimulusSpec(p.out.stem, "", p.label, levels, s, recipe=recipe,
                                   legacy=old_key))  # fmt: skip
     return specs

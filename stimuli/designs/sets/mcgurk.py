@@ -77,6 +77,11 @@ class Pair:
         return self.visual == self.audio
 
     @property
+    def label(self) -> str:
+        """The sidecar's ``input``: ``visual a/g/a, audio a/b/a``."""
+        return f"visual {self.visual}, audio {self.audio}"
+
+    @property
     def name(self) -> str:
         return self.out.stem
 
@@ -318,9 +323,8 @@ def render_pair(
     speech, tracks, timing = prepared.speech, prepared.tracks, prepared.timing
     place = prepared.placements[index]
     s = replace(settings, audio=place.audio, audio_offset_ms=p.offset_ms)
-    label = f"visual {p.visual}, audio {p.audio}"
     sidecar = render_stimulus(
-        tracks[p.visual], p.out, s, face=face, progress=progress, input_label=label
+        tracks[p.visual], p.out, s, face=face, progress=progress, input_label=p.label
     )
     trimmed = sidecar["audio"]["trimmed_at_start_samples"] + max(0, -place.shift_samples)
     design = {
