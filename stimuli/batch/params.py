@@ -327,10 +327,15 @@ def _expression(value, ctx):
     from stimuli.face.expressions import parse_expression
 
     try:
-        name, weight = parse_expression(_string(value))
+        return parse_expression(_string(value)).text()
     except LipstimError as exc:
         raise Bad(str(exc)) from None
-    return f"{name}:{weight:g}"
+
+
+def _expression_token(value: str) -> str:
+    from stimuli.face.expressions import parse_expression
+
+    return parse_expression(value).label()
 
 
 def _face_token(value: str) -> str:
@@ -363,7 +368,7 @@ PARAMS: tuple[Param, ...] = (
     Param("blink_guard_ms", "blink_guard_ms", _blink_guard, _plain, "guard{blink_guard_ms}ms"),
     Param("blink_seed", "blink_seed", _blink_seed, str, "bseed{blink_seed}"),
     Param("blink_table", "blink_table", _blink_table, _face_token, "{blink_table}"),
-    Param("expression", "expression", _expression, lambda v: v.replace(":", "-"), "{expression}"),
+    Param("expression", "expression", _expression, _expression_token, "{expression}"),
     Param("step", None, _step_of("step"), str, "s{step}"),
     Param("sweep_step", None, _step_of("sweep_step"), str, "w{sweep_step}"),
     Param("sweep2_step", None, _step_of("sweep2_step"), str, "x{sweep2_step}"),

@@ -86,7 +86,11 @@ def add_parsers(sub, common) -> dict:
     p.add_argument("--view", default="front", help="front, three-quarter, profile or mouth")
     p.add_argument("--phoneme", default=None, help="hold this phoneme's target (ARPAbet, e.g. AA)")
     p.add_argument(
-        "--expression", default=None, help="add an expression (happiness ... or an action unit)"
+        "--expression",
+        metavar="NAME[:WEIGHT]",
+        default=None,
+        help="add an expression (happiness ... or an action unit, AU12) at WEIGHT 0..1; "
+        "join layers with +",
     )
     p.add_argument(
         "--size", type=size_arg, default=(640, 480), help="WIDTHxHEIGHT, even (default 640x480)"
@@ -176,7 +180,7 @@ def _check_rig(args) -> int:
 def _still(args) -> int:
     from stimuli.designs.pipeline.outputs import coded_output
     from stimuli.encode.frames import write_png
-    from stimuli.face.expressions import combine, expression_values
+    from stimuli.face.expressions import combine, expression_values, parse_expression
     from stimuli.face.loader import load_face
     from stimuli.face.params import load_face_table
     from stimuli.render.renderer import FaceRenderer
@@ -197,7 +201,12 @@ def _still(args) -> int:
             )
         values = dict(targets[symbol].values)
     if args.expression:
-        values = combine(values, expression_values(args.expression, face.channels))
+        expression = parse_expression(args.expression)
+        if any(layer.start is not None for layer in expression.layers):
+            raise LipstimError(f"--expression '{args.expression}': a still has no time; give "
+                               "NAME[:WEIGHT] layers without @START-END")  # fmt: skip
+        for layer in expression.layers:
+            values = combine(values, expression_values(layer.name, face.channels, layer.weight))
     if args.output.suffix.lower() != ".png":
         raise LipstimError(f"output '{args.output}' must end in .png")
     with FaceRenderer(

@@ -50,11 +50,12 @@ def render_options(p: argparse.ArgumentParser, method: bool = True) -> None:
         method_option(g)
     g.add_argument(
         "--expression",
-        metavar="NAME[:WEIGHT]",
+        metavar="NAME[:WEIGHT][@START-END]",
         default=None,
-        help="hold an emotion (happiness, sadness, surprise, fear, anger, disgust) or an "
-        "action unit (AU12 ...) over the whole stimulus, at WEIGHT 0..1 (default 1), added "
-        "to the speech (default: none)",
+        help="add an emotion (happiness, sadness, surprise, fear, anger, disgust) or an "
+        "action unit (AU12 ...) to the speech, at WEIGHT 0..1 (default 1): held over the "
+        "whole stimulus, or from START to END s of the video with ramps (@0.2-1.4, "
+        "@0.2-1.4~0.1 for 0.1 s ramps); join layers with + (default: none)",
     )
     g.add_argument(
         "--fps",

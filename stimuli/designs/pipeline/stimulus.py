@@ -80,8 +80,9 @@ class Settings:
     consonant's start and end, ``blink_seed`` the schedule's seed and ``blink_table`` the
     blink table by name or path (:mod:`coarticulation.blinks`).  ``expression``
     (``"NAME[:WEIGHT]"``, an emotion or action unit of ``stimuli/face/data/expressions.toml``)
-    is held over the whole stimulus, lead frames included: its channel values are added to
-    the tracks (:func:`hold_expression`).
+    is held over the whole stimulus, lead frames included; ``"NAME[:WEIGHT]@START-END"`` is
+    timed (s, on the video's clock), and layers join with ``+``: their channel values are
+    added to the tracks (:func:`hold_expression`).
     """
 
     fps: str = DEFAULT_FPS
@@ -130,7 +131,7 @@ class Timeline:
     lead_out_frames: int
     events: list[tuple[float, str]]
     blinks: blink_model.Schedule | None = None  # None: Settings.blinks is "none"
-    held: tuple[str, ...] = ()  # channels held over the lead frames too (an expression)
+    held: tuple[str, ...] = ()  # channels an expression sets, lead frames included
 
     @property
     def frame_count(self) -> int:
@@ -210,18 +211,20 @@ def plan_timeline(source: str | Tracks, s: Settings, blink_set: str | None = Non
 
 
 def hold_expression(tracks: Tracks, s: Settings) -> tuple[Tracks, tuple[str, ...]]:
-    """``tracks`` with ``s.expression`` held on every frame, and the channels it sets.
+    """``tracks`` with ``s.expression`` added frame by frame, and the channels it sets.
 
-    The expression's channel values (:func:`stimuli.face.expressions.expression_values`, its
-    bilateral names expanded for ``s.face``) are added to the tracks' own, as
+    A held layer adds its channel values on every frame, a timed one the values times its
+    envelope (:func:`stimuli.face.expressions.expression_track`, bilateral names expanded
+    for ``s.face``).  They add to the tracks' own as
     :func:`~stimuli.face.expressions.combine` adds an expression to a phoneme's target: the
     muscle activations and fractions add and are clamped to 0..1, the jaw angles add.  This
     additive layering of expression and speech is lipstim's reading of Waters (1987), whose
     muscles add their displacements."""
-    from stimuli.face.expressions import clamp_sum, expression_values, parse_expression
+    from stimuli.face.expressions import clamp_sum, expression_track, parse_expression
 
-    name, weight = parse_expression(s.expression)
-    values = expression_values(name, load_face(s.face).channels, weight)
+    expression = parse_expression(s.expression)
+    face_channels = load_face(s.face).channels
+    values = expression_track(expression, face_channels, tracks.n_frames, tracks.fps)
     channels = list(tracks.channels) + [c for c in values if c not in tracks.channels]
     out = np.zeros((tracks.n_frames, len(channels)))
     out[:, : len(tracks.channels)] = tracks.values
