@@ -47,6 +47,44 @@ def run_lipstim(*args, env=None, timeout=300) -> subprocess.CompletedProcess:
     )
 
 
+FRESH_PROCESS_OPTIONS = ("--gl", "--workers", "--dask", "--scheduler")
+
+
+def lipstim(*args, env=None) -> subprocess.CompletedProcess:
+    """Run ``lipstim ARGS`` in this process: the real parser and handlers, with stdout and
+    stderr captured and the exit status as ``returncode`` (an argparse exit's too).  The face
+    cache and the OpenGL platform are shared with the rest of the run, which makes it several
+    seconds quicker than :func:`run_lipstim`.  A command that picks its OpenGL platform
+    (``--gl``, ``LIPSTIM_GL``) or starts worker processes (``--workers``, ``--dask``) runs in
+    a fresh process instead, through :func:`run_lipstim`."""
+    import contextlib
+    import io
+
+    from stimuli.cli.main import main
+
+    argv = [str(a) for a in args]
+    env = dict(env or {})
+    fresh = any(a.split("=")[0] in FRESH_PROCESS_OPTIONS for a in argv)
+    if fresh or {"LIPSTIM_GL", "PYOPENGL_PLATFORM"} & set(env):
+        return run_lipstim(*argv, env=env)
+    saved = {k: os.environ.get(k) for k in env}
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        os.environ.update(env)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse: --help, usage errors
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return subprocess.CompletedProcess(["lipstim", *argv], code, out.getvalue(), err.getvalue())
+
+
 def run_python(code: str, env=None, timeout=300) -> subprocess.CompletedProcess:
     """Run a Python snippet in a fresh process."""
     full_env = {k: v for k, v in os.environ.items() if k not in ("PYOPENGL_PLATFORM", "LIPSTIM_GL")}

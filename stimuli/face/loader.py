@@ -21,12 +21,27 @@ from stimuli.face.face import DEFAULT_FACE, Face
 def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
     """Build a face: a built-in by name (default :data:`~stimuli.face.face.DEFAULT_FACE`), a
     face TOML by path, or a rig TOML by path.  The same name or path gives the same, frozen
-    :class:`Face` object while it stays in the cache (six faces): its arrays are read-only."""
-    return _load(str(name_or_path))
+    :class:`Face` object while it stays in the cache (six faces) and, for a path, while the
+    file keeps its size and modification time (an edited face TOML or rig is built again):
+    its arrays are read-only."""
+    text = str(name_or_path)
+    return _load(text, _stamp(text))
+
+
+def _stamp(name_or_path: str) -> tuple[int, int] | None:
+    """A face file's (size, mtime in ns), None for a built-in name or a missing file (which
+    :func:`assemble` reports)."""
+    if "/" not in name_or_path and not name_or_path.endswith(".toml"):
+        return None
+    try:
+        st = Path(name_or_path).stat()
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
 
 
 @lru_cache(maxsize=6)
-def _load(name_or_path: str) -> Face:
+def _load(name_or_path: str, stamp: tuple[int, int] | None) -> Face:
     face = assemble(name_or_path)
     freeze(face)
     return face

@@ -7,7 +7,7 @@ import wave
 
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 
 TEXTGRID = """\
 File type = "ooTextFile"
@@ -43,7 +43,7 @@ def _one_line_error(proc):
 
 
 def test_text_as_json_with_words():
-    proc = run_lipstim("phonemes", "speech", "--json")
+    proc = lipstim("phonemes", "speech", "--json")
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout)
     # lead-in 0.3; S fricative 0.12; P stop 0.10; IY1 vowel 0.22; CH affricate 0.14; lead-out
@@ -57,7 +57,7 @@ def test_text_as_json_with_words():
 def test_ipa_output_and_textgrid_input(tmp_path):
     path = tmp_path / "aligned.TextGrid"
     path.write_text(TEXTGRID, encoding="utf-16")
-    proc = run_lipstim("phonemes", "--textgrid", path, "--ipa", "--json")
+    proc = lipstim("phonemes", "--textgrid", path, "--ipa", "--json")
     assert proc.returncode == 0, proc.stderr
     assert [(r["symbol"], r["start"], r["end"]) for r in json.loads(proc.stdout)] == [
         ("sil", 0.0, 0.3), ("b", 0.3, 0.4), ("ˈɑ", 0.4, 0.62)
@@ -65,29 +65,29 @@ def test_ipa_output_and_textgrid_input(tmp_path):
 
 
 def test_unknown_word_is_one_line_with_the_inline_syntax():
-    line = _one_line_error(run_lipstim("phonemes", "the lipreadingz"))
+    line = _one_line_error(lipstim("phonemes", "the lipreadingz"))
     assert "the word 'lipreadingz' is not in CMUdict" in line and "lipreadingz{" in line
 
 
 def test_malformed_textgrid_is_one_line_naming_file_and_line(tmp_path):
     path = tmp_path / "bad.TextGrid"
     path.write_text(TEXTGRID.replace('"B"', '"B'))
-    line = _one_line_error(run_lipstim("phonemes", "--textgrid", path))
+    line = _one_line_error(lipstim("phonemes", "--textgrid", path))
     assert f"{path}, line 21: a text opened with" in line
     assert "the text starting on line 18 runs over several lines" in line
-    line = _one_line_error(run_lipstim("phonemes", "--textgrid", path, "--tier", "x", "a/b/a"))
+    line = _one_line_error(lipstim("phonemes", "--textgrid", path, "--tier", "x", "a/b/a"))
     assert "give exactly one of INPUT, --textgrid FILE or --segments FILE" in line
 
 
 @pytest.mark.parametrize("args", [("a/b/a", "--tier", "phones"), ("a/b/a", "--audio", "x.wav")])
 def test_option_misuse(args):
-    line = _one_line_error(run_lipstim("phonemes", *args))
+    line = _one_line_error(lipstim("phonemes", *args))
     assert "--textgrid" in line or "--timing espeak" in line
 
 
 def test_espeak_timing_writes_audio_as_long_as_the_segments(tmp_path):
     wav = tmp_path / "aba.wav"
-    proc = run_lipstim("phonemes", "a/b/a", "--timing", "espeak", "--audio", wav, "--json")
+    proc = lipstim("phonemes", "a/b/a", "--timing", "espeak", "--audio", wav, "--json")
     if proc.returncode != 0 and "libespeak-ng is not installed" in proc.stderr:
         pytest.skip("libespeak-ng is not installed")
     assert proc.returncode == 0, proc.stderr
@@ -101,7 +101,7 @@ def test_espeak_timing_writes_audio_as_long_as_the_segments(tmp_path):
 
 
 def test_visemes_export():
-    proc = run_lipstim("phonemes", "a/b/a", "--visemes", "rhubarb", "--json")
+    proc = lipstim("phonemes", "a/b/a", "--visemes", "rhubarb", "--json")
     assert proc.returncode == 0, proc.stderr
     assert [(r["viseme"], r["start"], r["end"]) for r in json.loads(proc.stdout)] == [
         ("X", 0.0, 0.3), ("D", 0.3, 0.52), ("A", 0.52, 0.62), ("D", 0.62, 0.84), ("X", 0.84, 1.14)

@@ -9,7 +9,7 @@ import tomllib
 
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 from stimuli.batch import design as design_mod
 from stimuli.batch.design import load_design
 from visemes.errors import LipstimError
@@ -444,7 +444,7 @@ def test_a_stereo_or_8_bit_wav_is_refused_with_the_conversion(tmp_path):
 
 
 def test_shipped_example_is_small_complete_and_valid(tmp_path):
-    proc = run_lipstim("batch", "--example")
+    proc = lipstim("batch", "--example")
     assert proc.returncode == 0, proc.stderr
     text = proc.stdout
     data = tomllib.loads(text)
@@ -471,7 +471,7 @@ def test_shipped_example_is_small_complete_and_valid(tmp_path):
 
 def test_dry_run_lists_ids_and_invalid_designs_exit_1(tmp_path):
     path = write(tmp_path, '[factors]\nconsonant = ["b", "d"]\nview = ["front", "mouth"]\n')
-    proc = run_lipstim("batch", path, "--dry-run")
+    proc = lipstim("batch", path, "--dry-run")
     assert proc.returncode == 0, proc.stderr
     for sid in ("aba_front", "aba_mouth", "ada_front", "ada_mouth"):
         assert sid in proc.stdout
@@ -481,24 +481,24 @@ def test_dry_run_lists_ids_and_invalid_designs_exit_1(tmp_path):
     degraded = write(
         tmp_path, '[factors]\nconsonant = ["b", "d"]\ndegradation = ["none", "invert"]\n', "d.toml"
     )
-    proc = run_lipstim("batch", degraded, "--dry-run")
+    proc = lipstim("batch", degraded, "--dry-run")
     assert proc.returncode == 0, proc.stderr
     assert "aba_invert" in proc.stdout and "4 stimuli" in proc.stdout
     assert "2 render(s): each degraded version is made from the render" in proc.stdout
 
     bad = write(tmp_path, '[factors]\nconsonant = ["b"]\nview = ["side"]\n', "bad.toml")
-    proc = run_lipstim("batch", bad, "-o", tmp_path / "out")
+    proc = lipstim("batch", bad, "-o", tmp_path / "out")
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "factors.view" in proc.stderr
     assert "Traceback" not in proc.stderr and not (tmp_path / "out").exists()
 
     for args in ((), (path,), (path, "--workers", "2", "--dask", "local:2")):
-        proc = run_lipstim("batch", *args)
+        proc = lipstim("batch", *args)
         assert proc.returncode == 2, (args, proc.stderr)
 
 
 def test_batch_help_teaches_by_example():
-    proc = run_lipstim("batch", "--help")
+    proc = lipstim("batch", "--help")
     assert proc.returncode == 0
     for text in ("lipstim batch --example", "--dry-run", "--dask local:4", "--workers", "example"):
         assert text in proc.stdout, text

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import closure_and_burst_ms, decode_audio, probe, run_lipstim, streams
+from conftest import closure_and_burst_ms, decode_audio, lipstim, probe, streams
 
 pytestmark = [pytest.mark.slow, pytest.mark.render]
 needs_espeak = pytest.mark.skipif(
@@ -73,7 +73,7 @@ def batch(folder: Path, text: str, *args) -> Path:
     design = folder / "design.toml"
     design.write_text(text)
     out = folder / "out"
-    proc = run_lipstim("batch", design, "-o", out, *args)
+    proc = lipstim("batch", design, "-o", out, *args)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -165,7 +165,7 @@ def test_a_rerun_skips_every_stimulus_and_rewrites_no_file(kind, request):
     out = out[0] if isinstance(out, tuple) else out
     before = snapshot(out)
     assert any(".lipstim-batch/done/" in k for k in before)
-    proc = run_lipstim("batch", out.parent / "design.toml", "-o", out)
+    proc = lipstim("batch", out.parent / "design.toml", "-o", out)
     assert proc.returncode == 0, proc.stderr
     r = report(out)
     assert r["counts"]["skipped"] == len(r["stimuli"]) and r["counts"]["rendered"] == 0

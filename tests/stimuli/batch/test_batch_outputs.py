@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import decode_audio, decode_luma, locate, probe, run_lipstim, streams
+from conftest import decode_audio, decode_luma, lipstim, locate, probe, streams
 
 pytestmark = [pytest.mark.slow, pytest.mark.render]
 
@@ -97,7 +97,7 @@ def deg(tmp_path_factory):
     base = tmp_path_factory.mktemp("deg")
     design = setup(base)
     out = base / "out"
-    proc = run_lipstim("batch", design, "-o", out, "--workers", "2")
+    proc = lipstim("batch", design, "-o", out, "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     return design, out, proc
 
@@ -231,7 +231,7 @@ def test_a_degraded_version_is_made_again_from_the_finished_render(deg, tmp_path
     added.write_text(more)
     keep = [k for k in stimulus_files(out) if "aba_blur3_av150ms" not in k]
     before = {k: ((out / k).stat().st_ino, (out / k).stat().st_mtime_ns) for k in keep}
-    proc = run_lipstim("batch", added, "-o", out, "--workers", "2")
+    proc = lipstim("batch", added, "-o", out, "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     st = statuses(out)
     new = {"aba_blur3_av150ms", "aba_mosaic-block-4_av-100ms", "aba_mosaic-block-4_av150ms"}
@@ -253,11 +253,11 @@ def test_a_degraded_version_is_made_again_from_the_finished_render(deg, tmp_path
 def test_a_changed_wav_makes_every_stimulus_again(tmp_path):
     design = setup(tmp_path, DESIGN.replace("[-100, 150]", "[150]"))
     out = tmp_path / "out"
-    proc = run_lipstim("batch", design, "-o", out, "--workers", "1")
+    proc = lipstim("batch", design, "-o", out, "--workers", "1")
     assert proc.returncode == 0, proc.stderr
     assert report(out)["renders"] == 1 and report(out)["counts"]["rendered"] == 2
     write_chirp(tmp_path, at=CHIRP_AT + 960)  # the same path, other samples
-    proc = run_lipstim("batch", design, "-o", out, "--workers", "1")
+    proc = lipstim("batch", design, "-o", out, "--workers", "1")
     assert proc.returncode == 0, proc.stderr
     assert set(statuses(out).values()) == {"rendered"}
     for sid in ("aba_none", "aba_blur3"):
@@ -274,7 +274,7 @@ def test_without_a_none_level_the_render_is_not_kept(tmp_path):
     out = tmp_path / "out"
     path = tmp_path / "only.toml"
     path.write_text(text)
-    proc = run_lipstim("batch", path, "-o", out)
+    proc = lipstim("batch", path, "-o", out)
     assert proc.returncode == 0, proc.stderr
     assert sorted(stimulus_files(out)) == ["ama.TextGrid", "ama.json", "ama.mp4", "ama.tracks.csv"]
     sc = json.loads((out / "ama.json").read_text())
@@ -282,7 +282,7 @@ def test_without_a_none_level_the_render_is_not_kept(tmp_path):
     assert sc["degradations"][0]["mode"] == "flip" and report(out)["renders"] == 1
     # the same design undegraded: its frames, upside down, are the degraded video's
     path.write_text(text.replace("invert:mode=flip", "none"))
-    proc = run_lipstim("batch", path, "-o", tmp_path / "clean")
+    proc = lipstim("batch", path, "-o", tmp_path / "clean")
     assert proc.returncode == 0, proc.stderr
     flipped = np.asarray(decode_luma(out / "ama.mp4"), float)
     clean = np.asarray(decode_luma(tmp_path / "clean" / "ama.mp4"), float)
@@ -294,7 +294,7 @@ def test_without_a_none_level_the_render_is_not_kept(tmp_path):
 def test_dask_writes_the_same_bytes_for_a_design_with_degradations(deg, tmp_path):
     design, out_ref, _ = deg
     out = tmp_path / "dask"
-    proc = run_lipstim("batch", design, "-o", out, "--dask", "local:2")
+    proc = lipstim("batch", design, "-o", out, "--dask", "local:2")
     assert proc.returncode == 0, proc.stderr
     assert report(out)["backend"] == {"kind": "dask", "address": "local:2"}
     assert stimulus_files(out) == stimulus_files(out_ref)
@@ -314,7 +314,7 @@ def test_rendering_presets_reach_the_frames(tmp_path):
         '[settings]\nsize = [64, 48]\nantialias = "msaa4"\nlighting = "flat"\n'
     )
     out = folder / "out"
-    proc = run_lipstim("batch", folder / "design.toml", "-o", out)
+    proc = lipstim("batch", folder / "design.toml", "-o", out)
     assert proc.returncode == 0, proc.stderr
     for sid, y_expected in (("aba_bg-grey18", 105.6), ("aba_bg-black", 16)):
         renderer = json.loads((out / f"{sid}.json").read_text())["render"]

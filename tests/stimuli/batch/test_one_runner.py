@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 from stimuli.batch.sets import utterance_spec, vcv_specs
 from stimuli.batch.tasks import stimulus_keys
 from stimuli.designs.pipeline.stimulus import Settings
@@ -72,7 +72,7 @@ def test_say_vcv_and_batch_write_the_same_files_under_the_same_key(tmp_path):
         ("vcv", "--consonants", "b", "--vowels", "a", "--size", "64x48", "-o", vcv),
         ("batch", design, "-o", batch, "--workers", "1"),
     ):
-        proc = run_lipstim(*args, "--quiet")
+        proc = lipstim(*args, "--quiet")
         assert proc.returncode == 0, proc.stderr
     assert _files(said, "aba") == _files(vcv, "aba") == _files(batch, "aba")
     assert _sidecar(said, "aba") == _sidecar(vcv, "aba") == _sidecar(batch, "aba")
@@ -81,9 +81,9 @@ def test_say_vcv_and_batch_write_the_same_files_under_the_same_key(tmp_path):
     assert len(keys) == 1
     # a rerun of each keeps the stimulus: nothing is rendered, no file is rewritten
     before = {f: (f / "aba.mp4").stat().st_mtime_ns for f in (said, vcv)}
-    proc = run_lipstim("say", "a/b/a", "--size", "64x48", "-o", said / "aba.mp4")
+    proc = lipstim("say", "a/b/a", "--size", "64x48", "-o", said / "aba.mp4")
     assert proc.returncode == 0 and "kept" in proc.stdout, proc.stderr
-    proc = run_lipstim("vcv", "--consonants", "b", "--vowels", "a", "--size", "64x48", "-o", vcv)
+    proc = lipstim("vcv", "--consonants", "b", "--vowels", "a", "--size", "64x48", "-o", vcv)
     assert proc.returncode == 0 and "rendered 0, kept 1" in proc.stdout, proc.stderr
     assert before == {f: (f / "aba.mp4").stat().st_mtime_ns for f in (said, vcv)}
 
@@ -104,7 +104,7 @@ def test_a_folder_of_the_previous_version_is_kept_where_its_key_holds(tmp_path):
 
     out = tmp_path / "set"
     args = ("vcv", "--consonants", "b,d", "--vowels", "a", "--size", "64x48", "-o", out)
-    assert run_lipstim(*args, "--quiet").returncode == 0
+    assert lipstim(*args, "--quiet").returncode == 0
     s = Settings(size=(64, 48))
     tokens = {t.out.stem: t for t in plan_vcv_set("b,d", "a", out)}
 
@@ -114,7 +114,7 @@ def test_a_folder_of_the_previous_version_is_kept_where_its_key_holds(tmp_path):
 
     _as_previous_version(out, tokens, old_key)
     mtimes = {p.name: p.stat().st_mtime_ns for p in out.glob("a?a.mp4")}
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert proc.returncode == 0, proc.stderr
     assert "rendered 1, kept 1" in proc.stdout  # ada's recorded key is not its key: rendered
     assert (out / "aba.mp4").stat().st_mtime_ns == mtimes["aba.mp4"]
@@ -123,7 +123,7 @@ def test_a_folder_of_the_previous_version_is_kept_where_its_key_holds(tmp_path):
     assert "resume" in json.loads((out / "aba.json").read_text())  # kept as it was
     assert "resume" not in json.loads((out / "ada.json").read_text())  # written again
     # the adopted stimulus now has this version's key: the next run keeps both
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert "rendered 0, kept 2" in proc.stdout, proc.stdout
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.conftest import run_lipstim
+from tests.conftest import lipstim
 
 # What each command needs besides the bad option, so that the option is the only problem.
 # Paths are made absolute under the test's tmp_path ("T/...").  Every command the parser has
@@ -77,7 +77,7 @@ def test_every_command_is_covered():
 
 @pytest.mark.parametrize("name", sorted(VALID_ARGS))
 def test_help_exits_0_with_usage_and_an_example(name):
-    proc = run_lipstim(name, "--help")
+    proc = lipstim(name, "--help")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith(f"usage: lipstim {name} ")
     assert f"\n  lipstim {name}" in proc.stdout or f" lipstim {name} " in proc.stdout
@@ -86,7 +86,7 @@ def test_help_exits_0_with_usage_and_an_example(name):
 
 @pytest.mark.parametrize("name", sorted(VALID_ARGS))
 def test_unknown_option_is_a_usage_error(name, tmp_path):
-    proc = run_lipstim(name, *_paths(VALID_ARGS[name], tmp_path), "--no-such-option")
+    proc = lipstim(name, *_paths(VALID_ARGS[name], tmp_path), "--no-such-option")
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -107,7 +107,7 @@ def test_bad_input_is_one_line_and_exit_1(name, tmp_path):
         (tmp_path / "empty").mkdir()
     if name == "doctor":
         env = {"PATH": str(tmp_path)}  # an empty folder: no espeak-ng on PATH
-    proc = run_lipstim(name, *_paths(args, tmp_path), env=env)
+    proc = lipstim(name, *_paths(args, tmp_path), env=env)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
     lines = proc.stderr.strip().splitlines()
@@ -121,14 +121,14 @@ def test_bad_input_is_one_line_and_exit_1(name, tmp_path):
 
 
 def test_top_level_usage_errors():
-    none = run_lipstim()
+    none = lipstim()
     assert none.returncode == 2 and none.stdout.startswith("usage: lipstim ")
-    bogus = run_lipstim("bogus")
+    bogus = lipstim("bogus")
     assert bogus.returncode == 2 and "Traceback" not in bogus.stderr
     assert bogus.stderr.strip().splitlines()[-1].startswith("lipstim: error: argument COMMAND")
-    assert run_lipstim("--help").returncode == 0
-    quiet_after = run_lipstim("phonemes", "a/b/a", "-q")
-    quiet_before = run_lipstim("-q", "phonemes", "a/b/a")
+    assert lipstim("--help").returncode == 0
+    quiet_after = lipstim("phonemes", "a/b/a", "-q")
+    quiet_before = lipstim("-q", "phonemes", "a/b/a")
     assert quiet_after.returncode == quiet_before.returncode == 0
     assert quiet_after.stdout == quiet_before.stdout
     assert quiet_after.stdout.split()[:3] == ["sil", "0.000000", "0.300000"]

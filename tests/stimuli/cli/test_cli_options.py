@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 from stimuli.cli.main import build_parser, command_parser
 from stimuli.designs.pipeline.stimulus import Settings
 from visemes.errors import LipstimError
@@ -54,14 +54,14 @@ def test_every_speech_command_goes_through_the_runner_with_force(command):
 
 def test_render_takes_no_method(tmp_path):
     # Its tracks are given: a --method there would be silently ignored, so it is refused.
-    p = run_lipstim("render", tmp_path / "t.csv", "-o", tmp_path / "x.mp4", "--method", "x")
+    p = lipstim("render", tmp_path / "t.csv", "-o", tmp_path / "x.mp4", "--method", "x")
     assert p.returncode == 2 and "unrecognized arguments: --method" in p.stderr
 
 
 @pytest.mark.render
 def test_say_with_another_face_and_method(tmp_path):
     out = tmp_path / "x.mp4"
-    p = run_lipstim("say", "a/b/a", "--face", "adult_female", "--method", "cohen-massaro-1993",
+    p = lipstim("say", "a/b/a", "--face", "adult_female", "--method", "cohen-massaro-1993",
                     "--size", "64x48", "--blinks", "none", "-o", out, "-q")  # fmt: skip
     assert p.returncode == 0, p.stderr
     side = json.loads(out.with_suffix(".json").read_text())
@@ -72,7 +72,7 @@ def test_say_with_another_face_and_method(tmp_path):
 
 def test_an_unknown_face_is_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "x.mp4"
-    p = run_lipstim("say", "a/b/a", "--face", "nosuch", "--size", "64x48", "-o", out)
+    p = lipstim("say", "a/b/a", "--face", "nosuch", "--size", "64x48", "-o", out)
     assert p.returncode == 1
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "unknown face 'nosuch'" in lines[0], p.stderr
@@ -153,7 +153,7 @@ def test_say_holds_an_expression_over_the_whole_stimulus(tmp_path):
     runs = {}
     for label, extra in (("plain", ()), ("happy", ("--expression", "happiness:0.5"))):
         out = tmp_path / f"{label}.mp4"
-        p = run_lipstim("say", "a/b/a", *extra, "--lead-in-ms", "200", "--size", "64x48",
+        p = lipstim("say", "a/b/a", *extra, "--lead-in-ms", "200", "--size", "64x48",
                         "--blinks", "none", "-o", out, "-q")  # fmt: skip
         assert p.returncode == 0, p.stderr
         side = json.loads(out.with_suffix(".json").read_text())
@@ -193,7 +193,7 @@ def test_say_times_an_expression(tmp_path):
     runs = {}
     for label, extra in (("plain", ()), ("timed", ("--expression", "AU12@0.3-0.8~0.1"))):
         out = tmp_path / label / "aba.mp4"
-        p = run_lipstim("say", "a/b/a", *extra, "--lead-in-ms", "200", "--size", "64x48",
+        p = lipstim("say", "a/b/a", *extra, "--lead-in-ms", "200", "--size", "64x48",
                         "--blinks", "none", "--frames", "png8", "-o", out, "-q")  # fmt: skip
         assert p.returncode == 0, p.stderr
         frames = sorted((out.parent / "aba_frames").glob("*.png"))

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import decode_luma, run_lipstim
+from conftest import decode_luma, lipstim
 from visemes.errors import LipstimError
 
 SIZE = (160, 120)
@@ -62,7 +62,7 @@ def test_every_speech_command_refuses_an_unknown_mode_in_one_line(name, tmp_path
     if name == "render":
         _tracks_file(tmp_path)
     before = sorted(p.name for p in tmp_path.iterdir())
-    proc = run_lipstim(name, *_paths(SPEECH_COMMANDS[name], tmp_path), "--blinks", "sometimes")
+    proc = lipstim(name, *_paths(SPEECH_COMMANDS[name], tmp_path), "--blinks", "sometimes")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert lines == ["lipstim: error: unknown blinks mode 'sometimes'; valid: natural, none"]
@@ -80,7 +80,7 @@ def test_every_speech_command_refuses_an_unknown_mode_in_one_line(name, tmp_path
 )
 def test_bad_blink_options_are_one_line_errors(flag, value, message, tmp_path):
     value = _paths([value], tmp_path)[0]
-    proc = run_lipstim("say", "a/b/a", "-o", tmp_path / "x.mp4", flag, value)
+    proc = lipstim("say", "a/b/a", "-o", tmp_path / "x.mp4", flag, value)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("lipstim: error: ")
@@ -154,7 +154,7 @@ def rendered(tmp_path_factory):
     out = {}
     for mode in ("natural", "none"):
         video = root / mode / "aba.mp4"
-        proc = run_lipstim(
+        proc = lipstim(
             "say", "a/b/a", "-o", video, "--size", "160x120", "--lead-in-ms", "1000",
             "--lead-out-ms", "1000", "--frames", "png8", "--blinks", mode,
             "--blink-seed", seed, "-q",
@@ -216,10 +216,10 @@ def test_the_sidecar_and_textgrid_record_the_blinks(rendered):
 
 @pytest.mark.slow
 def test_none_writes_the_tracks_lipstim_tracks_writes(tmp_path):
-    proc = run_lipstim("say", "a/b/a", "-o", tmp_path / "aba.mp4", "--size", "160x120",
+    proc = lipstim("say", "a/b/a", "-o", tmp_path / "aba.mp4", "--size", "160x120",
                        "--blinks", "none", "-q")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    proc = run_lipstim("tracks", "a/b/a", "-o", tmp_path / "plain.csv", "-q")
+    proc = lipstim("tracks", "a/b/a", "-o", tmp_path / "plain.csv", "-q")
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "aba.tracks.csv").read_bytes() == (tmp_path / "plain.csv").read_bytes()
 
@@ -272,7 +272,7 @@ def _aba_seed(shared=None):
 def test_a_continuums_steps_blink_alike(tmp_path):
     seed = _aba_seed(shared="continuum aba-ada")
     folder = tmp_path / "c"
-    proc = run_lipstim("continuum", "b", "d", "--steps", "3", "--size", "64x48",
+    proc = lipstim("continuum", "b", "d", "--steps", "3", "--size", "64x48",
                        "--blink-seed", seed, "--lists", "0", "-o", folder, "-q")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     records = [json.loads((folder / f"aba-ada_s{k}.json").read_text()) for k in (1, 2, 3)]
@@ -290,18 +290,18 @@ def test_a_continuums_steps_blink_alike(tmp_path):
 def test_say_and_render_of_its_tracks_blink_alike(tmp_path):
     seed = str(_aba_seed())
     small = ("--size", "64x48", "--blink-seed", seed, "-q")
-    assert run_lipstim("tracks", "a/b/a", "-o", tmp_path / "x.json").returncode == 0
+    assert lipstim("tracks", "a/b/a", "-o", tmp_path / "x.json").returncode == 0
     runs = {
         "say": ("say", "a/b/a", "-o", tmp_path / "say.mp4"),
         "json": ("render", tmp_path / "x.json", "-o", tmp_path / "json.mp4"),
         "phon": ("render", tmp_path / "x.json", "--phonemes", "a/b/a", "-o", tmp_path / "phon.mp4"),
     }
     for args in runs.values():
-        proc = run_lipstim(*args, *small)
+        proc = lipstim(*args, *small)
         assert proc.returncode == 0, proc.stderr
     # say's own tracks, blinks included, rendered again with its phonemes: the same blinks
     # again, combined by max with themselves
-    proc = run_lipstim("render", tmp_path / "say.tracks.csv", "--phonemes", "a/b/a",
+    proc = lipstim("render", tmp_path / "say.tracks.csv", "--phonemes", "a/b/a",
                        "-o", tmp_path / "again.mp4", *small)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     say = json.loads((tmp_path / "say.json").read_text())["blinks"]

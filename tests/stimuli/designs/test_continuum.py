@@ -11,7 +11,7 @@ import csv
 import numpy as np
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 from stimuli.designs.pipeline.stimulus import Settings
 from stimuli.designs.sets.continuum import continuum_step_tracks, plan_continuum, step_tracks
 from stimuli.designs.sets.continuum_spacing import space
@@ -21,7 +21,7 @@ from visemes.errors import LipstimError
 
 def lipstim_tracks_csv(tmp_path, token, *extra) -> str:
     out = tmp_path / f"{token.replace('/', '')}.csv"
-    proc = run_lipstim("tracks", token, "-o", out, *extra)
+    proc = lipstim("tracks", token, "-o", out, *extra)
     assert proc.returncode == 0, proc.stderr
     return out.read_text()
 

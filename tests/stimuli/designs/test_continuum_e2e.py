@@ -11,7 +11,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from conftest import decode_luma, probe, run_lipstim
+from conftest import decode_luma, lipstim, probe
 
 pytestmark = pytest.mark.slow
 
@@ -37,7 +37,7 @@ def one_d(tmp_path_factory):
     folder = tmp_path_factory.mktemp("continuum") / "aba-ada"
     # --blinks none: the endpoints' tracks files are compared byte for byte with lipstim
     # tracks (which has no eyelid channels); tests/stimuli/designs/test_blinks_render.py blinks a continuum
-    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
+    proc = lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
                        "--lists", "3", "--blinks", "none", "-o", folder)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return folder, proc
@@ -72,7 +72,7 @@ def test_continuum_writes_every_step_and_the_set_files(one_d):
 def test_the_same_arguments_give_the_same_bytes(one_d, tmp_path):
     folder, _ = one_d
     again = tmp_path / "again"
-    proc = run_lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
+    proc = lipstim("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL,
                        "--lists", "3", "--blinks", "none", "-q", "-o", again)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
@@ -95,7 +95,7 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
     args = ("continuum", "b", "d", "--context", "a_a", "--steps", "4", *SMALL, "--lists", "3",
             "--blinks", "none", "-o", folder)  # fmt: skip
     before = _stamp(folder, NAMES)
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert proc.returncode == 0, proc.stderr
     assert "rendered 0, kept 4 already rendered" in proc.stdout
     assert _stamp(folder, NAMES) == before  # untouched: same mtime_ns and bytes
@@ -103,7 +103,7 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
     assert len(marker["hash"]) == 64 and "aba-ada_s2.mp4" in marker["files"]
     # An interrupted run: step 3's video never made it.  Only step 3 renders, to the same bytes.
     (folder / "aba-ada_s3.mp4").unlink()
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert "rendered 1, kept 3" in proc.stdout
     after = _stamp(folder, NAMES)
     assert {k: v[1] for k, v in after.items()} == {k: v[1] for k, v in before.items()}
@@ -112,11 +112,11 @@ def test_a_rerun_keeps_finished_steps_and_renders_only_what_is_missing(one_d, tm
         k: v for k, v in before.items() if "_s3" not in k
     }
     # Another setting renders every step; --force too.
-    proc = run_lipstim(*args[:-2], "--crf", "20", "-q", "-o", folder)
+    proc = lipstim(*args[:-2], "--crf", "20", "-q", "-o", folder)
     assert proc.returncode == 0 and proc.stdout == ""
     changed = _stamp(folder, NAMES)
     assert all(changed[n + ".mp4"][0] != after[n + ".mp4"][0] for n in NAMES)
-    proc = run_lipstim(*args[:-2], "--crf", "20", "--force", "-o", folder)
+    proc = lipstim(*args[:-2], "--crf", "20", "--force", "-o", folder)
     assert proc.returncode == 0 and "kept" not in proc.stdout
     # rendered again, to the same bytes: files holding them already are left alone
     assert _stamp(folder, NAMES) == changed
@@ -126,7 +126,7 @@ def test_endpoints_are_byte_for_byte_lipstim_tracks(one_d, tmp_path):
     folder, _ = one_d
     for token, step in (("a/b/a", "aba-ada_s1"), ("a/d/a", "aba-ada_s4")):
         out = tmp_path / f"{step}.csv"
-        proc = run_lipstim("tracks", token, "-o", out)
+        proc = lipstim("tracks", token, "-o", out)
         assert proc.returncode == 0, proc.stderr
         assert (folder / f"{step}.tracks.csv").read_bytes() == out.read_bytes()
     # and step 2 is something else: a third of the way (equal durations: no warp needed)
@@ -195,7 +195,7 @@ def test_trial_lists_parse_and_reference_existing_files(one_d):
 
 def test_two_dimensional_grid_end_to_end(tmp_path):
     folder = tmp_path / "grid"
-    proc = run_lipstim("continuum", "b", "d", "--sweep", "lip_rounding=0:1", "--steps", "2x2",
+    proc = lipstim("continuum", "b", "d", "--sweep", "lip_rounding=0:1", "--steps", "2x2",
                        *SMALL, "-q", "-o", folder)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == ""  # --quiet
@@ -221,7 +221,7 @@ def test_bad_continuum_arguments_exit_1_with_one_line(tmp_path):
         (("b", "d", "--spacing", "equal"), "unknown --spacing 'equal'; valid: linear, aperture"),
         (("b", "--sweep", "roundness=0:1"), "no channel or dimension 'roundness'; valid:"),
     ):
-        proc = run_lipstim("continuum", *args, "-o", tmp_path / "x")
+        proc = lipstim("continuum", *args, "-o", tmp_path / "x")
         assert proc.returncode == 1
         assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr
         assert proc.stderr.count("\n") == 1
@@ -231,8 +231,8 @@ def test_bad_continuum_arguments_exit_1_with_one_line(tmp_path):
 @pytest.fixture(scope="module")
 def round_trip(tmp_path_factory):
     folder = tmp_path_factory.mktemp("render")
-    assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.csv").returncode == 0
-    assert run_lipstim("tracks", "a/b/a", "-o", folder / "x.json").returncode == 0
+    assert lipstim("tracks", "a/b/a", "-o", folder / "x.csv").returncode == 0
+    assert lipstim("tracks", "a/b/a", "-o", folder / "x.json").returncode == 0
     # --blinks none: the rendered tracks files are compared byte for byte with lipstim tracks's
     # (tests/stimuli/designs/test_blinks_render.py checks that say and render blink alike)
     runs = {
@@ -250,7 +250,7 @@ def round_trip(tmp_path_factory):
         ),  # fmt: skip
     }
     for args in runs.values():
-        proc = run_lipstim(*args, "--blinks", "none")
+        proc = lipstim(*args, "--blinks", "none")
         assert proc.returncode == 0, proc.stderr
     return folder
 
@@ -309,7 +309,7 @@ def test_render_refuses_bad_tracks_files_with_file_line_column(round_trip, tmp_p
     cases.append(((tmp_path / "none.csv",), "no tracks file"))
     for args, message in cases:
         out = tmp_path / "out.mp4"
-        proc = run_lipstim("render", *args, "-o", out, *SMALL)
+        proc = lipstim("render", *args, "-o", out, *SMALL)
         assert proc.returncode == 1, (args, proc.stderr)
         assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr, proc.stderr
         assert proc.stderr.count("\n") == 1
@@ -318,6 +318,6 @@ def test_render_refuses_bad_tracks_files_with_file_line_column(round_trip, tmp_p
 
 def test_help_of_both_commands_has_examples():
     for cmd in ("continuum", "render"):
-        proc = run_lipstim(cmd, "--help")
+        proc = lipstim(cmd, "--help")
         assert proc.returncode == 0 and "examples:" in proc.stdout
-    assert "lipstim continuum b d --steps 7" in run_lipstim("--help").stdout
+    assert "lipstim continuum b d --steps 7" in lipstim("--help").stdout

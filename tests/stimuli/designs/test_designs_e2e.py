@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, probe, run_lipstim, run_python
+from conftest import ROOT, lipstim, probe, run_python
 
 pytestmark = pytest.mark.slow
 CHROMIUM = "/usr/bin/chromium"
@@ -21,7 +21,7 @@ CHROMIUM = "/usr/bin/chromium"
 @pytest.fixture(scope="module")
 def vcv(tmp_path_factory):
     out = tmp_path_factory.mktemp("vcv") / "set"
-    proc = run_lipstim(
+    proc = lipstim(
         "vcv",
         "--consonants",
         "b,d",
@@ -211,7 +211,7 @@ def test_framing_matches_the_rendered_face(vcv):
 
 def test_degrade_command_writes_a_reviewed_degraded_set(vcv, tmp_path):
     out = tmp_path / "mouth"
-    proc = run_lipstim(
+    proc = lipstim(
         "degrade",
         vcv / "aba.mp4",
         vcv / "ada.mp4",
@@ -241,7 +241,7 @@ def test_degrade_command_writes_a_reviewed_degraded_set(vcv, tmp_path):
 
 
 def test_degrade_errors_are_one_line(vcv, tmp_path):
-    proc = run_lipstim("degrade", vcv / "aba.mp4", "--apply", "blurr:sigma=2", "-o", tmp_path)
+    proc = lipstim("degrade", vcv / "aba.mp4", "--apply", "blurr:sigma=2", "-o", tmp_path)
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "valid: bandpass, blur" in proc.stderr
 
@@ -251,7 +251,7 @@ def test_review_rebuilds_a_folder(vcv, tmp_path):
     shutil.copytree(vcv, copy)
     for p in ("index.html", "conditions.csv", "validation.json"):
         (copy / p).unlink()
-    proc = run_lipstim("review", copy)
+    proc = lipstim("review", copy)
     assert proc.returncode == 0, proc.stderr
     assert read_csv(copy / "conditions.csv") == read_csv(vcv / "conditions.csv")
     assert (copy / "index.html").is_file() and (copy / "validation.json").is_file()
@@ -286,7 +286,7 @@ def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
     from stimuli.designs.video.light import to_linear
 
     out = tmp_path / "eq"
-    proc = run_lipstim(
+    proc = lipstim(
         "degrade",
         vcv / "aba.mp4",
         vcv / "ada.mp4",
@@ -309,7 +309,7 @@ def test_equalised_set_from_the_command_has_equal_mean_luminance(vcv, tmp_path):
 
 @pytest.mark.parametrize("command", ["vcv", "degrade", "review"])
 def test_design_commands_teach_by_example(command):
-    proc = run_lipstim(command, "--help")
+    proc = lipstim(command, "--help")
     assert proc.returncode == 0 and "example" in proc.stdout
     assert f"lipstim {command} " in proc.stdout
     if command == "degrade":

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import closure_and_burst_ms, decode_audio, run_lipstim, streams
+from conftest import closure_and_burst_ms, decode_audio, lipstim, streams
 
 pytestmark = [
     pytest.mark.slow,
@@ -42,7 +42,7 @@ def read_csv(path):
 @pytest.fixture(scope="module")
 def offsets(tmp_path_factory):
     out = tmp_path_factory.mktemp("mcgurk") / "set"
-    proc = run_lipstim(
+    proc = lipstim(
         "mcgurk", "--visual", "g", "--audio", "b", "--context", "a_a",
         "--offsets-ms", ",".join(map(str, OFFSETS)), "--size", "64x48",
         "--audio-codec", "flac", "-o", out,
@@ -55,7 +55,7 @@ def offsets(tmp_path_factory):
 @pytest.fixture(scope="module")
 def matrix(tmp_path_factory):
     out = tmp_path_factory.mktemp("matrix") / "set"
-    proc = run_lipstim(
+    proc = lipstim(
         "mcgurk", "--visual", "b,g", "--audio", "b,g", "--matrix", "--size", "160x120",
         "--lists", "4", "-o", out,
     )  # fmt: skip
@@ -78,12 +78,12 @@ def test_a_rerun_keeps_finished_pairs_and_renders_only_what_is_missing(offsets, 
     args = ("mcgurk", "--visual", "g", "--audio", "b", "--context", "a_a",
             "--offsets-ms", ",".join(map(str, OFFSETS)), "--size", "64x48",
             "--audio-codec", "flac", "-o", folder)  # fmt: skip
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert proc.returncode == 0, proc.stderr
     assert "rendered 0, kept 3 already rendered" in proc.stdout
     assert stamp() == before
     (folder / f"{names[2]}.mp4").unlink()  # an interrupted run
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert "rendered 1, kept 2" in proc.stdout
     after = stamp()
     assert {f: v[1] for f, v in after.items()} == {f: v[1] for f, v in before.items()}
@@ -91,9 +91,9 @@ def test_a_rerun_keeps_finished_pairs_and_renders_only_what_is_missing(offsets, 
         f: v for f, v in before.items() if names[2] not in f
     }
     # Another offset set keeps the pairs it shares; --force renders all again.
-    proc = run_lipstim(*args[:7], "--offsets-ms", "0,100", *args[9:])
+    proc = lipstim(*args[:7], "--offsets-ms", "0,100", *args[9:])
     assert "rendered 0, kept 2" in proc.stdout
-    proc = run_lipstim(*args, "--force")
+    proc = lipstim(*args, "--force")
     assert proc.returncode == 0 and "kept" not in proc.stdout
     assert stamp() == after  # rendered again to the same bytes, which are left alone
 
@@ -234,7 +234,7 @@ def test_aac_audio_burst_against_the_lips_seen_in_the_frames(matrix):
 
 def test_onset_alignment_with_a_lead_in(tmp_path):
     out = tmp_path / "onset"
-    proc = run_lipstim(
+    proc = lipstim(
         "mcgurk", "--visual", "d", "--audio", "b", "--align", "onset", "--offsets-ms", "-40",
         "--lead-in-ms", "100", "--size", "64x48", "--audio-codec", "flac", "-q", "-o", out,
     )  # fmt: skip
@@ -280,7 +280,7 @@ def test_degrade_keeps_the_audio(offsets, matrix, tmp_path):
     for folder, name, codec in ((offsets, "V-aga_A-aba_+100ms", "flac"),
                                 (matrix, "V-aba_A-aga_+0ms", "aac")):  # fmt: skip
         out = tmp_path / codec
-        proc = run_lipstim("degrade", folder / f"{name}.mp4", "--apply", "blur:sigma=1", "-q",
+        proc = lipstim("degrade", folder / f"{name}.mp4", "--apply", "blur:sigma=1", "-q",
                            "-o", out)  # fmt: skip
         assert proc.returncode == 0, proc.stderr
         s_in, s_out = streams(folder / f"{name}.mp4"), streams(out / f"{name}.mp4")
@@ -307,7 +307,7 @@ def test_degrade_keeps_the_audio(offsets, matrix, tmp_path):
     ],
 )
 def test_mcgurk_errors_are_one_line(tmp_path, args, message):
-    proc = run_lipstim("mcgurk", *args, "-o", tmp_path / "x")
+    proc = lipstim("mcgurk", *args, "-o", tmp_path / "x")
     assert proc.returncode == 1, proc.stderr
     assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr
     assert proc.stderr.count("\n") == 1
@@ -315,7 +315,7 @@ def test_mcgurk_errors_are_one_line(tmp_path, args, message):
 
 
 def test_mcgurk_help_teaches_by_example():
-    proc = run_lipstim("mcgurk", "--help")
+    proc = lipstim("mcgurk", "--help")
     assert proc.returncode == 0
     assert (
         "lipstim mcgurk --visual g --audio b --context a_a --offsets-ms -100,0,100" in proc.stdout

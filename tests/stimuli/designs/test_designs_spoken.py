@@ -12,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import closure_and_burst_ms, decode_audio, run_lipstim, streams, write_praat_textgrid
+from conftest import closure_and_burst_ms, decode_audio, lipstim, streams, write_praat_textgrid
 
 pytestmark = [
     pytest.mark.slow,
@@ -53,7 +53,7 @@ def recordings(tmp_path_factory):
 @pytest.fixture(scope="module")
 def spoken(tmp_path_factory):
     out = tmp_path_factory.mktemp("spoken") / "set"
-    proc = run_lipstim(
+    proc = lipstim(
         "vcv", "--consonants", "b,d", "--vowels", "a", "--audio", "espeak", "--size", "64x48",
         "--audio-codec", "flac", "-o", out,
     )  # fmt: skip
@@ -104,7 +104,7 @@ def test_lips_are_shut_through_the_acoustic_closure_of_b(spoken):
 
 def test_say_timing_espeak_is_the_same_stimulus_as_the_set_token(spoken, tmp_path):
     out = tmp_path / "aba.mp4"
-    proc = run_lipstim("say", "a/b/a", "--timing", "espeak", "--size", "64x48",
+    proc = lipstim("say", "a/b/a", "--timing", "espeak", "--size", "64x48",
                        "--audio-codec", "flac", "-q", "-o", out)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     said, token = sidecar(out), sidecar(spoken / "aba.mp4")
@@ -115,7 +115,7 @@ def test_say_timing_espeak_is_the_same_stimulus_as_the_set_token(spoken, tmp_pat
 
 def test_vcv_from_recordings(recordings, tmp_path):
     out = tmp_path / "rec"
-    proc = run_lipstim("vcv", "--consonants", "b", "--vowels", "a", "--audio", "recording",
+    proc = lipstim("vcv", "--consonants", "b", "--vowels", "a", "--audio", "recording",
                        "--recordings", recordings, "--size", "64x48", "--audio-codec", "flac",
                        "-q", "-o", out)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -127,7 +127,7 @@ def test_vcv_from_recordings(recordings, tmp_path):
 
     wav = read_wav(recordings / "aba.wav")
     assert np.array_equal(y.astype(np.int16), placed(wav.samples, wav.rate, len(y)))
-    proc = run_lipstim("vcv", "--consonants", "b,d", "--vowels", "a", "--audio", "recording",
+    proc = lipstim("vcv", "--consonants", "b,d", "--vowels", "a", "--audio", "recording",
                        "--recordings", recordings, "-o", tmp_path / "missing")  # fmt: skip
     assert proc.returncode == 1 and "no recording of 'ada'" in proc.stderr
     assert not (tmp_path / "missing" / "aba.mp4").exists()  # checked before rendering
@@ -135,7 +135,7 @@ def test_vcv_from_recordings(recordings, tmp_path):
 
 def test_say_with_a_textgrid_and_its_recording(recordings, tmp_path):
     out = tmp_path / "utt.mp4"
-    proc = run_lipstim("say", "--textgrid", recordings / "aba.TextGrid", "--audio",
+    proc = lipstim("say", "--textgrid", recordings / "aba.TextGrid", "--audio",
                        recordings / "aba.wav", "--size", "64x48", "--audio-codec", "flac",
                        "-q", "-o", out)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -162,7 +162,34 @@ def test_say_with_a_textgrid_and_its_recording(recordings, tmp_path):
     ],
 )
 def test_say_timing_errors_are_one_line(tmp_path, args, message):
-    proc = run_lipstim("say", *args, "-o", tmp_path / "x.mp4")
+    proc = lipstim("say", *args, "-o", tmp_path / "x.mp4")
     assert proc.returncode == 1, proc.stderr
     assert proc.stderr.startswith("lipstim: error: ") and message in proc.stderr
     assert proc.stderr.count("\n") == 1 and not (tmp_path / "x.mp4").exists()
+
+
+def test_a_changed_textgrid_renders_the_timed_say_again(recordings, tmp_path):
+    """say --textgrid resumes: the same TextGrid keeps the finished stimulus, a TextGrid with
+    /b/ 40 ms later renders it again, with the new times in its sidecar."""
+    grid = tmp_path / "aba.TextGrid"
+    grid.write_text((recordings / "aba.TextGrid").read_text())
+    out = tmp_path / "utt.mp4"
+
+    def say():
+        proc = lipstim("say", "--textgrid", grid, "--size", "64x48", "-o", out)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout
+
+    assert "(kept" not in say()
+    b0 = next(p for p in sidecar(out)["phonemes"] if p["symbol"] == "B")
+    assert "(kept: already rendered" in say()
+    text = grid.read_text()
+    start, end = f"{b0['start']:.6f}".rstrip("0"), f"{b0['end']:.6f}".rstrip("0")
+    assert f"xmin = {start}" in text and f"xmax = {end}" in text, text
+    later = f"{b0['end'] + 0.04:.6f}".rstrip("0")
+    grid.write_text(text.replace(f"xmax = {end}", f"xmax = {later}")
+                    .replace(f"xmin = {end}", f"xmin = {later}"))  # fmt: skip
+    assert "(kept" not in say()
+    b1 = next(p for p in sidecar(out)["phonemes"] if p["symbol"] == "B")
+    assert b1["start"] == pytest.approx(b0["start"])
+    assert b1["end"] == pytest.approx(b0["end"] + 0.04)

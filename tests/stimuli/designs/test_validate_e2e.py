@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import run_lipstim
+from conftest import lipstim
 
 pytestmark = pytest.mark.slow
 SIZE = "64x48"
@@ -23,7 +23,7 @@ TOKEN_SUFFIXES = (".mp4", ".json", ".tracks.csv", ".TextGrid")
 @pytest.fixture(scope="module")
 def vcv(tmp_path_factory):
     out = tmp_path_factory.mktemp("valid") / "set"
-    proc = run_lipstim("vcv", "--consonants", "f,th,w", "--vowels", "a", "--size", SIZE, "-o", out)
+    proc = lipstim("vcv", "--consonants", "f,th,w", "--vowels", "a", "--size", SIZE, "-o", out)
     assert proc.returncode == 0, proc.stderr
     assert "3 pass, 0 with warnings, 0 fail" in proc.stdout
     return out
@@ -44,12 +44,12 @@ def broken(vcv, tmp_path_factory):
         edited = out / f"{name}-edited.csv"
         with open(edited, "w", newline="") as f:
             csv.writer(f, lineterminator="\n").writerows(rows)
-        proc = run_lipstim(
+        proc = lipstim(
             "render", edited, "-o", out / "set" / f"{name}.mp4", "--phonemes",
             vcv / f"{name}.json", "--size", SIZE, "-q",
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
-    proc = run_lipstim("review", out / "set")
+    proc = lipstim("review", out / "set")
     return out / "set", proc
 
 
@@ -254,13 +254,13 @@ def test_a_rerun_renders_nothing_and_force_renders_everything(vcv, tmp_path):
     before = _stamp(folder)
     assert len(before) == 12
     args = ("vcv", "--consonants", "f,th,w", "--vowels", "a", "--size", SIZE, "-o", folder)
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert proc.returncode == 0, proc.stderr
     assert "rendered 0, kept 3 already rendered" in proc.stdout
     assert _stamp(folder) == before  # untouched: same mtime_ns and bytes
     # An interrupted run: one token's video never made it.  Only that token renders.
     (folder / "atha.mp4").unlink()
-    proc = run_lipstim(*args)
+    proc = lipstim(*args)
     assert "rendered 1, kept 2" in proc.stdout
     after = _stamp(folder)
     assert after["atha.mp4"][1] == before["atha.mp4"][1]  # the same bytes again
@@ -268,6 +268,6 @@ def test_a_rerun_renders_nothing_and_force_renders_everything(vcv, tmp_path):
     assert {k: v for k, v in after.items() if not k.startswith("atha")} == {
         k: v for k, v in before.items() if not k.startswith("atha")
     }
-    proc = run_lipstim(*args, "--force")
+    proc = lipstim(*args, "--force")
     assert proc.returncode == 0 and "kept" not in proc.stdout  # every token rendered again ...
     assert _stamp(folder) == after  # ... to the same bytes, so no file is rewritten

@@ -35,6 +35,30 @@ def test_generation_is_deterministic():
         assert np.array_equal(a[name].faces, b[name].faces), name
 
 
+def test_an_edited_face_file_is_built_again(tmp_path):
+    """The face cache keys a path by its size and modification time: the same file gives the
+    same frozen face, an edited one a new face with the edit."""
+    import os
+
+    path = tmp_path / "mine.toml"
+    text = resources_text("default")
+    path.write_text(text)
+    first = load_face(str(path))
+    assert load_face(str(path)) is first
+    path.write_text(text.replace("skin = [0.42, 0.22, 0.15]", "skin = [0.40, 0.22, 0.15]", 1))
+    st = path.stat()
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    second = load_face(str(path))
+    assert second is not first
+    assert not np.array_equal(second.parts["skin"].colours, first.parts["skin"].colours)
+
+
+def resources_text(name: str) -> str:
+    from importlib import resources
+
+    return resources.files("stimuli.face").joinpath("data", f"{name}.toml").read_text()
+
+
 def test_presets_are_listed_and_build_fast():
     names = [name for name, _ in list_presets()]
     assert set(PRESETS) <= set(names) and "default" in names

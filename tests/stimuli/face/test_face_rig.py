@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-from conftest import run_lipstim
+from conftest import lipstim
 from stimuli.face.checkrig import check_rig
 from stimuli.face.export import export_landmarks, export_mesh
 from stimuli.face.expressions import combine, expression_values, names
@@ -228,20 +228,20 @@ def test_expressions_are_action_units_on_standard_muscles():
 
 
 def test_cli_face_rig_check_rig_and_still(tmp_path):
-    listed = run_lipstim("face", "--list")
+    listed = lipstim("face", "--list")
     assert listed.returncode == 0
     first = [line.split()[0] for line in listed.stdout.splitlines()]
     assert {"adult_female", "adult_male", "child", "default"} <= set(first)
-    described = run_lipstim("face", "adult_male")
+    described = lipstim("face", "adult_male")
     assert described.returncode == 0 and "zygomatic_major_l" in described.stdout, described.stderr
     ply, lm, rig = tmp_path / "c.ply", tmp_path / "c.landmarks.toml", tmp_path / "c.rig.toml"
-    assert run_lipstim("face", "child", "--export", ply, "--landmarks", lm).returncode == 0
-    made = run_lipstim("rig", ply, "--landmarks", lm, "-o", rig)
+    assert lipstim("face", "child", "--export", ply, "--landmarks", lm).returncode == 0
+    made = lipstim("rig", ply, "--landmarks", lm, "-o", rig)
     assert made.returncode == 0, made.stderr
-    checked = run_lipstim("check-rig", ply, rig)
+    checked = lipstim("check-rig", ply, rig)
     assert checked.returncode == 0 and "rig OK" in checked.stdout, checked.stdout + checked.stderr
     png = tmp_path / "th.png"
-    still = run_lipstim(
+    still = lipstim(
         "still",
         "--rig",
         rig,
@@ -262,7 +262,7 @@ def test_cli_face_rig_check_rig_and_still(tmp_path):
     spec = oiio.ImageInput.open(str(png)).spec()
     assert (spec.width, spec.height, spec.nchannels, spec.format) == (160, 120, 3, oiio.UINT8)
     assert spec.get_string_attribute("oiio:ColorSpace").lower().startswith("srgb")
-    bad = run_lipstim("still", "--phoneme", "XX", "-o", tmp_path / "x.png")
+    bad = lipstim("still", "--phoneme", "XX", "-o", tmp_path / "x.png")
     assert (
         bad.returncode == 1 and bad.stderr.count("\n") == 1 and "unknown phoneme 'XX'" in bad.stderr
     )

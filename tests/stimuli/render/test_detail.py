@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import run_lipstim, run_python
+from conftest import lipstim, run_python
 from stimuli.face.geometry import point_triangle_distance
 from stimuli.render import detail
 from stimuli.render.detail import DetailLimits, drawn_faces, load_detail, reduce_faces
@@ -238,7 +238,7 @@ def test_default_face_reduced_looks_the_same_and_draws_the_mouth_whole(tmp_path)
 
 
 def test_cli_unknown_level_is_one_line_and_writes_nothing(tmp_path):
-    p = run_lipstim("say", "a/b/a", "-o", tmp_path / "aba.mp4", "--detail", "fine")
+    p = lipstim("say", "a/b/a", "-o", tmp_path / "aba.mp4", "--detail", "fine")
     assert p.returncode == 1
     assert p.stderr.strip().splitlines() == [
         "lipstim: error: unknown level of detail 'fine' in stimuli.render:data/detail.toml; "
