@@ -28,8 +28,7 @@ def main() -> None:
 
     from stimuli.designs.pipeline.outputs import coded_output as output
     from stimuli.face.expressions import EMOTIONS, expression_values
-    from stimuli.face.loader import load_face
-    from stimuli.face.params import load_face_table
+    from stimuli.face.loader import face_data, load_face
     from stimuli.render.renderer import FaceRenderer
     from visemes.targets import load_targets
 
@@ -64,7 +63,7 @@ def main() -> None:
                 size=(tw, th),
                 outputs=srgb,
                 landmarks=face.landmarks,
-                face_table=dict(load_face_table(name).data),
+                face_table=dict(face_data(name).data),
             ) as r:
                 for key, (v, values, label) in wanted.items():
                     if v == view:

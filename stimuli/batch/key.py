@@ -91,7 +91,17 @@ def _plain(value):
 
 
 def face_digest(face: str) -> str:
-    """sha256 of a face table: a path, or the name of a face shipped in ``stimuli.face``."""
+    """sha256 of a face table: a path, or the name of a face shipped in ``stimuli.face``.  A
+    talker (a spec or a talker file) is the table it makes, as canonical JSON
+    (:func:`stimuli.face.loader.face_data`): its parameters, the human head's table, the
+    recipe's sizes and the targets' weights, so two spellings of one talker share a key."""
+    from stimuli.face.talker import is_talker
+
+    if is_talker(face):
+        from stimuli.face.loader import face_data
+
+        text = json.dumps(face_data(face).data, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
     if "/" in face or face.endswith(".toml"):
         data = Path(face).read_bytes()
     else:
@@ -102,7 +112,7 @@ def face_digest(face: str) -> str:
 def face_files(face: str) -> dict[str, str]:
     """The files a face table reads besides itself, path -> sha256: a rig's mesh
     (``[mesh] path``, relative to the rig); ``{}`` for a built-in face or a face table."""
-    if not ("/" in face or face.endswith(".toml")):
+    if face.startswith("talker:") or not ("/" in face or face.endswith(".toml")):
         return {}
     import tomllib
 

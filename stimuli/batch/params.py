@@ -13,6 +13,7 @@ accepted by the schema and refused, when used, with "not supported by this versi
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -263,6 +264,13 @@ def _design_path(text: str, ctx, what: str, hint: str = "") -> str | None:
 
 def _face(value, ctx):
     text = _string(value)
+    if text.startswith("talker:"):
+        from stimuli.face.talker import parse_spec
+
+        try:
+            return parse_spec(text).spec()
+        except LipstimError as exc:
+            raise Bad(str(exc)) from None
     path = _design_path(text, ctx, "face file")
     if path is not None:
         return path
@@ -339,6 +347,8 @@ def _expression_token(value: str) -> str:
 
 
 def _face_token(value: str) -> str:
+    if value.startswith("talker:"):  # a spec: too long and too odd for a file name
+        return "talker-" + hashlib.sha256(value.encode()).hexdigest()[:8]
     return Path(value).stem if "/" in value else value
 
 

@@ -19,10 +19,12 @@ def add_parsers(sub, common) -> dict:
     p = sub.add_parser(
         "face",
         parents=[common],
-        help="list the built-in faces, describe or export one",
-        description="List the built-in faces (one per line, name first), describe one, or "
+        help="list the built-in faces and talkers, describe or export one",
+        description="List the built-in faces and talkers (one per line, name first), describe "
+        "one (a talker with its parameters), or "
         "export its skin as a mesh (PLY, OBJ, GLB) with its landmarks for lipstim rig.",
-        epilog="example:\n  lipstim face --list\n  lipstim face adult_male\n"
+        epilog="example:\n  lipstim face --list\n  lipstim face adult_male\n  lipstim face amara\n"
+        '  lipstim face "talker:sex=0.2,age=34,ancestry=african:0.7+caucasian:0.3,seed=4"\n'
         "  lipstim face child --export child.ply --landmarks child.landmarks.toml",
         formatter_class=raw,
     )
@@ -30,7 +32,8 @@ def add_parsers(sub, common) -> dict:
         "name",
         nargs="?",
         default=DEFAULT_FACE,
-        help=f"a built-in face, or a face/rig TOML (default: {DEFAULT_FACE})",
+        help=f"a built-in face or talker, a talker spec, or a face/talker/rig TOML (default: "
+        f"{DEFAULT_FACE})",
     )
     p.add_argument("--list", action="store_true", help="list the built-in faces")
     p.add_argument("--export", type=Path, help="write the skin mesh (.ply, .obj, .glb, .stl)")
@@ -131,6 +134,16 @@ def _face(args) -> int:
             "--landmarks goes with --export (lipstim face NAME --export M.ply --landmarks L.toml)"
         )
     print(f"{face.name}: {face.origin}")
+    from stimuli.face.talker import is_talker, talker_of
+
+    if is_talker(args.name):
+        t = talker_of(args.name)
+        ancestry = ", ".join(f"{a} {w:.2f}" for a, w in t.ancestry)
+        print(f"  talker: sex {t.sex:g} (0 female .. 1 male), age {t.age:g} years, {ancestry}")
+        print(f"  build: muscle {t.muscle:g}, weight {t.weight:g}, proportions {t.proportions:g}")
+        shape = ", ".join(f"{k} {v:+g}" for k, v in t.shape) or "the base"
+        print(f"  shape: {shape}; skin {t.skin}, eyes {t.eyes}, hair {t.hair}, seed {t.seed}")
+        print(f"  spec: {t.spec()}")
     for name, part in face.parts.items():
         print(f"  {name:<12} {len(part.vertices):6d} vertices {len(part.faces):6d} triangles")
     lm = face.landmarks
@@ -181,8 +194,7 @@ def _still(args) -> int:
     from stimuli.designs.pipeline.outputs import coded_output
     from stimuli.encode.frames import write_png
     from stimuli.face.expressions import combine, expression_values, parse_expression
-    from stimuli.face.loader import load_face
-    from stimuli.face.params import load_face_table
+    from stimuli.face.loader import face_data, load_face
     from stimuli.render.renderer import FaceRenderer
 
     if args.rig is not None and args.face is not None:
@@ -219,7 +231,7 @@ def _still(args) -> int:
         landmarks=face.landmarks,
         lighting=args.lighting,
         background=args.background,
-        face_table=dict(load_face_table(face_ref).data),
+        face_table=dict(face_data(face_ref).data),
     ) as r:
         image = r.render(face.pose(values))
         meta = {

@@ -26,8 +26,9 @@ def face_option(p) -> None:
     p.add_argument(
         "--face",
         default=DEFAULT_FACE,
-        help="the talker: a built-in face (lipstim face --list), or a face or rig TOML "
-        f"(default {DEFAULT_FACE})",
+        help="the talker: a built-in face or talker (lipstim face --list), a talker spec "
+        "(talker:sex=0.2,age=34,ancestry=african:0.7+caucasian:0.3,seed=4), or a face, "
+        f"talker or rig TOML (default {DEFAULT_FACE})",
     )
 
 

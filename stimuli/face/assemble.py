@@ -14,16 +14,19 @@ from pathlib import Path
 from stimuli.face.builtin import build_head
 from stimuli.face.face import Face
 from stimuli.face.finish import finish
-from stimuli.face.human import build_human_face
+from stimuli.face.human import MAKEHUMAN_KIND, build_human_face
 from stimuli.face.params import Reader, load_face_table
+from stimuli.face.talker import face_table_of, is_talker
 from stimuli.face.usermesh import build_user_face
 
 RIG_KIND = "lipstim-rig"
-MAKEHUMAN_KIND = "lipstim-makehuman"  # stimuli/face/human.py
 
 
 def assemble(name_or_path: str) -> Face:
-    """A new :class:`Face` from a built-in face's name or a face or rig TOML's path."""
+    """A new :class:`Face` from a built-in face's name, a face, rig or talker TOML's path, or a
+    talker spec (``talker:sex=0.2,age=34``, :mod:`stimuli.face.talker`)."""
+    if is_talker(name_or_path):
+        return build_human_face(face_table_of(name_or_path))
     ref = (
         Path(name_or_path)
         if ("/" in name_or_path or name_or_path.endswith(".toml"))

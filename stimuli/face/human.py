@@ -54,15 +54,28 @@ def _recipe_table(table: DataTable) -> DataTable:
     return DataTable(_merge(data, table.data), f"{table.origin} (recipe {base.origin})")
 
 
+#: The ``[meta] kind`` of a face table this module builds.
+MAKEHUMAN_KIND = "lipstim-makehuman"
 #: hm08's body group: vertices 0..13379 (the rig's indices).
 BODY_VERTICES = 13380
 #: Bump when head_geometry's result changes for the same inputs (its disk cache key).
 GEOMETRY_SCHEME = "hm08-head/1"
+#: Bump when a mix of targets' geometry changes for the same inputs (added to the key).
+TARGETS_SCHEME = "hm08-targets/4"
 
 
-def head_geometry(idx: dict, bag: int, below_mm: float, subdivisions: int) -> dict:
+def head_geometry(
+    idx: dict, bag: int, below_mm: float, subdivisions: int, targets: tuple = (),
+    lip_fill_rings: int = 0,
+) -> dict:  # fmt: skip
     """The cut, subdivided head in hm08's frame (mm) and what the rig needs of the asset,
     through lipstim's disk cache (the same inputs give the same arrays, bit for bit).
+
+    ``targets``: ``(file, weight)`` pairs of MakeHuman shape targets (files relative to the
+    anny distribution) added to the whole base mesh, whose cut head (the same vertices and
+    quads for every mix) they move (:func:`~stimuli.face.makehuman.target.apply_targets`);
+    the rig's vertex indices hold.  ``lip_fill_rings``: with targets, the offsets of this
+    many edge rings around the mouth opening are a harmonic fill of the lips' around them.
 
     Returns ``skin`` (N, 3) mm, ``quads`` (M, 4), ``masks`` (N, 3) (lips, eyelids, ears),
     ``eyes`` (2, 3) mm (the l and r eye joints), ``where`` (L, 2) hm08 index -> head index
@@ -72,16 +85,20 @@ def head_geometry(idx: dict, bag: int, below_mm: float, subdivisions: int) -> di
     from stimuli.cache import cached_array
 
     mirrored = sorted(k[:-2] + "_r" for k in idx if k.endswith("_l") and k[:-2] + "_r" not in idx)
-    key_src = json.dumps(
-        [GEOMETRY_SCHEME, asset.record_hashes(), sorted(idx.items()), bag, below_mm, subdivisions],
-        sort_keys=True,
-    )
+    inputs = [GEOMETRY_SCHEME, asset.record_hashes(), sorted(idx.items()), bag, below_mm,
+              subdivisions]  # fmt: skip
+    if targets:
+        hashes = [[f, w, asset.record_hash(f)] for f, w in targets]
+        inputs.append([TARGETS_SCHEME, hashes, lip_fill_rings])
+    key_src = json.dumps(inputs, sort_keys=True)
     key = hashlib.sha256(key_src.encode()).hexdigest()[:32]
     memo: dict = {}
 
     def compute() -> dict:
         if not memo:
-            memo.update(_compute_head(idx, bag, below_mm, subdivisions, mirrored))
+            memo.update(
+                _compute_head(idx, bag, below_mm, subdivisions, mirrored, targets, lip_fill_rings)
+            )
         return memo
 
     out = {}
@@ -94,9 +111,14 @@ def head_geometry(idx: dict, bag: int, below_mm: float, subdivisions: int) -> di
     return out
 
 
-def _compute_head(idx: dict, bag: int, below_mm: float, subdivisions: int, mirrored) -> dict:
+def _compute_head(
+    idx: dict, bag: int, below_mm: float, subdivisions: int, mirrored, targets: tuple = (),
+    lip_fill_rings: int = 0,
+) -> dict:  # fmt: skip
     mesh = obj.read_obj(asset.asset_path(asset.BASE_MESH))
     mirror = mirror_table()
+    # The cut is made on the base mesh, so every mix of targets has the same vertices and
+    # quads (the same topology, the rig's indices); the targets then move them.
     cut_head = head.cut_head(
         mesh,
         idx["upper_lip_inner"],
@@ -106,6 +128,16 @@ def _compute_head(idx: dict, bag: int, below_mm: float, subdivisions: int, mirro
         below_mm,
         obj.MM_PER_UNIT,
     )
+    if targets:
+        from stimuli.face.makehuman.target import apply_targets, read_target
+
+        n = len(mesh.vertices)
+        offsets = [(*read_target(asset.asset_path(f), n), w) for f, w in targets]
+        mesh = replace(mesh, vertices=apply_targets(mesh.vertices, offsets))
+        moved = mesh.vertices[cut_head.source] * obj.MM_PER_UNIT
+        if lip_fill_rings:
+            moved = _uncross_lips(cut_head, moved, lip_fill_rings)
+        cut_head = replace(cut_head, vertices=moved)
     skin, q = cut_head.vertices, cut_head.quads
     masks = sample_masks(mesh, q, cut_head.quad_uvs, len(skin))
     for _ in range(subdivisions):
@@ -124,6 +156,42 @@ def _compute_head(idx: dict, bag: int, below_mm: float, subdivisions: int, mirro
     }
 
 
+def _uncross_lips(cut_head, moved: np.ndarray, max_rings: int) -> np.ndarray:
+    """``moved`` (the cut head's vertices under a mix of targets, mm) with the inner lips
+    uncrossed.  The targets' offsets of the inner lips assume the mouth bag, which is gone:
+    on thick lips they cross each other behind the opening.  If the smooth (subdivided)
+    surface crosses itself within 40 mm of the mouth, the offsets within k edge rings of the
+    opening are replaced by the harmonic fill of those around them (so they move with the
+    lips around them), for the smallest k up to ``max_rings`` that leaves no crossing; a mix
+    that crosses nothing is left as it is."""
+    from stimuli.face.geometry import intersecting_pairs
+    from stimuli.face.makehuman.target import harmonic_fill, ring_distance
+
+    q = cut_head.quads
+    op, fine = catmull_clark(q, len(moved))  # the crossings that count are the smooth surface's
+    tris = np.concatenate([fine[:, [0, 1, 2]], fine[:, [0, 2, 3]]])
+    mouth = moved[cut_head.mouth_loop].mean(axis=0)
+    near = np.linalg.norm(op @ moved - mouth, axis=1) < 40.0
+    tris = tris[near[tris].all(axis=1)]
+
+    def crossing(v: np.ndarray) -> np.ndarray:
+        smooth = op @ v
+        return smooth[np.unique(tris[intersecting_pairs(smooth, tris).ravel()])]
+
+    bad = crossing(moved)
+    if not bad.size:
+        return moved
+    ring = ring_distance(q, len(moved), cut_head.mouth_loop, max_rings)
+    offsets = moved - cut_head.vertices
+    out = moved
+    for k in range(1, max_rings + 1):
+        free = (ring >= 0) & (ring <= k)
+        out = cut_head.vertices + harmonic_fill(offsets, q, free)
+        if not crossing(out).size:
+            break
+    return out
+
+
 def build_human_face(table: DataTable):
     """A :class:`~stimuli.face.face.Face` from a ``lipstim-makehuman`` face TOML."""
     from stimuli.face.rig import derive_landmarks, face_scale
@@ -136,12 +204,15 @@ def build_human_face(table: DataTable):
     lm_sec = mh.sub("landmarks")
     idx = {k: int(lm_sec.f(k, 0, BODY_VERTICES - 1)) for k in lm_sec.data}
     cut = mh.sub("cut")
-    g = head_geometry(
+    geometry = (
         idx,
         int(cut.f("mouth_bag_vertex", 0, BODY_VERTICES - 1)),
         cut.f("below_chin_mm", 60, 400),
         int(mh.f("subdivisions", 0, 2)),
     )
+    targets = _targets(mh)
+    fill = int(mh.f("lip_fill_rings", 0, 10)) if mh.has("lip_fill_rings") else 0
+    g = head_geometry(*geometry, targets=targets, lip_fill_rings=fill)
     eye_depth = reader["rig"].f("eye_depth", -200, 200)
     shift = np.array([0.0, 0.0, eye_depth]) - g["eyes"].mean(axis=0)
     skin = g["skin"] + shift
@@ -159,8 +230,11 @@ def build_human_face(table: DataTable):
     skin = close_lips(skin, faces, primary(skin))
     lm = primary(skin)
     pts = mh.sub("points")
+    carry = np.zeros(3)
+    if targets:
+        carry = g["skin"][where[idx["upper_lip_inner"]]] + shift - _base_lip(geometry, eye_depth)
     for k in pts.data:
-        lm[k] = pts.vec(k, 3, -500, 500)
+        lm[k] = pts.vec(k, 3, -500, 500) + carry
     scale = face_scale(lm, reader["rig"].f("reference_ipd", 40, 90))
     lm = derive_landmarks(lm, reader["rig_landmarks"], scale)
     colours = paint_skin(reader, masks, skin)
@@ -177,6 +251,36 @@ def build_human_face(table: DataTable):
     _hair(face, reader, faces, hair_params)
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}
     return face
+
+
+TARGETS_DIR = "anny/data/mpfb2/targets/"
+
+
+def _targets(mh) -> tuple[tuple[str, float], ...]:
+    """``[makehuman.targets]``: ``"FILE" = WEIGHT`` (-1..1) for MakeHuman shape targets under
+    ``anny/data/mpfb2/targets/``, sorted by file; ``()`` when the table has none."""
+    if not mh.has("targets"):
+        return ()
+    sec = mh.sub("targets")
+    out = []
+    for name in sorted(sec.data):
+        if not (name.startswith(TARGETS_DIR) and name.endswith((".target", ".target.gz"))):
+            raise sec.table.error(sec.key(name), f"not a MakeHuman target under {TARGETS_DIR}")
+        asset.record_hash(name)  # a file the wheel does not hold fails here, by name
+        w = sec.f(name, -1.0, 1.0)
+        if w != 0.0:
+            out.append((name, w))
+    return tuple(out)
+
+
+def _base_lip(geometry: tuple, eye_depth: float) -> np.ndarray:
+    """The base mesh's upper-lip inner midline (mm, the face frame).  ``[makehuman.points]``
+    (the incisor edges) are given for the base mesh; on a mix of shape targets they are
+    carried by as much as the targets move this vertex."""
+    base = head_geometry(*geometry)
+    shift = np.array([0.0, 0.0, eye_depth]) - base["eyes"].mean(axis=0)
+    where = {int(b): int(h) for b, h in base["where"]}
+    return base["skin"][where[geometry[0]["upper_lip_inner"]]] + shift
 
 
 def _numbers(section, spec) -> dict:

@@ -16,6 +16,9 @@ import numpy as np
 
 from stimuli.face.assemble import assemble
 from stimuli.face.face import DEFAULT_FACE, Face
+from stimuli.face.params import load_face_table
+from stimuli.face.talker import face_table_of, is_talker
+from visemes.datafiles import DataTable
 
 
 def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
@@ -28,11 +31,19 @@ def load_face(name_or_path: str | Path = DEFAULT_FACE) -> Face:
     return _load(text, _stamp(text))
 
 
+def face_data(name_or_path: str | Path = DEFAULT_FACE) -> DataTable:
+    """The table a face is built from: a talker's (:func:`stimuli.face.talker.talker_table`,
+    the human head's table with the talker's targets and colours), otherwise the face TOML
+    with its ``extends`` chain merged.  A bad reference is a one-line LipstimError."""
+    text = str(name_or_path)
+    return face_table_of(text) if is_talker(text) else load_face_table(name_or_path)
+
+
 def _stamp(name_or_path: str) -> tuple[int, int] | None:
     """A face file's (size, mtime in ns), None for a built-in name or a missing file (which
     :func:`assemble` reports)."""
     if "/" not in name_or_path and not name_or_path.endswith(".toml"):
-        return None
+        return None  # a shipped face or a talker spec: its text says everything
     try:
         st = Path(name_or_path).stat()
     except OSError:

@@ -21,7 +21,7 @@ from visemes.errors import LipstimError
 
 PACKAGE = "stimuli.face"
 #: Shipped tables under stimuli/face/data that are not faces.
-NOT_FACES = ("expressions",)
+NOT_FACES = ("expressions", "talker_looks", "talker_rig", "talker_shapes")
 
 
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

@@ -51,7 +51,7 @@ from stimuli.encode.ffmpeg import X264_PRESET, VideoWriter
 from stimuli.encode.files import sha256, write_atomic
 from stimuli.encode.frames import frame_format, write_frame
 from stimuli.face.face import DEFAULT_FACE, Face
-from stimuli.face.loader import load_face
+from stimuli.face.loader import face_data, load_face
 from stimuli.render.detail import load_detail, reference_pose_values
 from stimuli.render.outputs import RenderedFrame
 from stimuli.render.renderer import ANTIALIASING, FaceRenderer, check_size
@@ -268,7 +268,12 @@ def check_settings(s: Settings) -> None:
 
 
 def face_table(s: Settings) -> dict:
-    """The face's TOML data (its colours and materials, for the renderer)."""
+    """The face's TOML data (its colours and materials, for the renderer): a talker's made
+    table (:func:`stimuli.face.loader.face_data`), any other face's own file as written."""
+    from stimuli.face.talker import is_talker
+
+    if is_talker(s.face):
+        return dict(face_data(s.face).data)
     return dict(load_table("stimuli.face", s.face).data)
 
 
@@ -366,8 +371,6 @@ def check_stimulus(text: str | Tracks, s: Settings, blink_set: str | None = None
     """Every check :func:`render_stimulus` makes before drawing (settings, frame format,
     luminance target, the input and its timeline, the audio file, the face's table), as
     one-line errors; returns the planned :class:`Timeline`.  Nothing is written."""
-    from stimuli.face.params import load_face_table
-
     if s.frames:
         frame_format(s.frames)
     check_settings(s)
@@ -378,7 +381,7 @@ def check_stimulus(text: str | Tracks, s: Settings, blink_set: str | None = None
     timeline = plan_timeline(text, s, blink_set)
     if s.audio is not None and not isinstance(s.audio, Audio):
         read_wav(s.audio)
-    load_face_table(s.face)
+    face_data(s.face)
     return timeline
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import importlib.metadata
+from functools import lru_cache
 from pathlib import Path
 
 from visemes.errors import LipstimError
@@ -79,6 +80,21 @@ def record_hashes() -> dict:
         *(f"anny/data/mpfb2/textures/mpfb_{m}.jpg" for m in MASK_FILES),
     )
     return {k: (files[k].hash.value if k in files and files[k].hash else None) for k in wanted}
+
+
+@lru_cache(maxsize=1)
+def _record() -> dict:
+    """The distribution's RECORD, path -> entry (read once a process)."""
+    return {str(f): f for f in (_distribution().files or ())}
+
+
+def record_hash(relative: str) -> str:
+    """The wheel RECORD's sha256 of one file (no file is read: for cache keys); a file not
+    in the RECORD is a one-line error."""
+    entry = _record().get(relative)
+    if entry is not None and entry.hash is not None:
+        return entry.hash.value
+    raise LipstimError(f"MakeHuman asset {relative}: not part of {DISTRIBUTION} {VERSION}")
 
 
 def asset_record() -> dict:
