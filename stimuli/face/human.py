@@ -250,6 +250,12 @@ def build_human_face(table: DataTable):
     _skin_lids(face, reader, lid_params, lash_params)
     _hair(face, reader, faces, hair_params)
     face.rig["makehuman"] = {**asset.asset_record(), "vertices": int(len(skin))}
+    if targets:  # a talker: what made this head, for the sidecars
+        face.rig["makehuman"]["targets"] = dict(targets)
+        face.rig["makehuman"]["lip_fill_max_rings"] = fill
+        talker = table.data.get("meta", {}).get("talker")
+        if isinstance(talker, dict):
+            face.rig["talker"] = talker
     return face
 
 

@@ -290,7 +290,8 @@ def talker_table(talker: Talker, origin: str) -> DataTable:
     looks = load_looks()
     recipe = load_face_table(str(data["meta"].get("recipe", "default"))).data["colours"]
     data["meta"] = {**data["meta"], "kind": MAKEHUMAN_KIND, "name": talker.name,
-                    "description": talker.description or talker.spec()}  # fmt: skip
+                    "description": talker.description or talker.spec(),
+                    "talker": talker.record()}  # fmt: skip
     targets = macro_targets(talker.sex, talker.age, dict(talker.ancestry), talker.muscle,
                             talker.weight, talker.proportions)  # fmt: skip
     for path, w in shape_targets(talker).items():

@@ -466,6 +466,21 @@ def flags(report: dict) -> list[str]:
     return out
 
 
+def _by_face(stimuli: list[dict]) -> list[str]:
+    """A summary line per talker, when a set has more than one (a design's ``face`` factor)."""
+    counts: dict[str, dict[str, int]] = {}
+    for st in stimuli:
+        face = st["measures"].get("face")
+        if face is not None:
+            row = counts.setdefault(str(face), {"pass": 0, "warning": 0, "fail": 0})
+            row[st["status"]] = row.get(st["status"], 0) + 1
+    if len(counts) < 2:
+        return []
+    rows = [f"  {face}: {c['pass']} pass, {c['warning']} with warnings, {c['fail']} fail"
+            for face, c in counts.items()]  # fmt: skip
+    return ["by talker:", *rows, ""]
+
+
 def report_text(report: dict) -> str:
     """``validation.txt``: a summary line, the flags, then each stimulus and its checks."""
     s = report["summary"]
@@ -475,6 +490,7 @@ def report_text(report: dict) -> str:
         f"rules: {report['rules']['table']}",
         "",
     ]
+    lines += _by_face(report["stimuli"])
     flagged = flags(report)
     if flagged:
         lines += ["flags:", *flagged, ""]

@@ -368,3 +368,21 @@ def test_talker_table_is_the_human_head_with_targets_and_colours():
     assert data["colours"]["hair"] == list(looks.section("hair_colours")["blonde"])
     assert data["colours"]["iris"] == list(looks.section("eye_colours")["blue"])
     assert data["makehuman"]["brows"]["thickness"] == 7.0  # a man's brows
+
+
+def test_the_same_spec_gives_the_same_mesh_bit_for_bit(tmp_path):
+    """Two fresh processes, each with its own empty disk cache, build the same talker."""
+    from conftest import run_python
+
+    code = (
+        "import hashlib; from stimuli.face.loader import load_face; "
+        "f = load_face('talker:sex=0.3,age=52,ancestry=asian:0.5+african:0.5,lip_thickness=0.4'); "
+        "print(hashlib.sha256(b''.join(p.vertices.tobytes() + p.colours.tobytes() "
+        "for p in f.parts.values())).hexdigest())"
+    )
+    digests = []
+    for k in range(2):
+        proc = run_python(code, env={"LIPSTIM_CACHE": str(tmp_path / f"cache{k}")})
+        assert proc.returncode == 0, proc.stderr
+        digests.append(proc.stdout.strip())
+    assert digests[0] == digests[1] and len(digests[0]) == 64
