@@ -97,6 +97,53 @@ def contact_sheet(video: str | Path, sidecar: dict, out_png: str | Path) -> Path
     return write_png(out_png, np.asarray(sheet), meta)
 
 
+TALKER_GRID = "talkers.png"
+
+
+def talker_grid(stimuli: Sequence, out_png: str | Path) -> Path | None:
+    """Write the talker x phoneme grid of a set with more than one face (a design's ``face``
+    factor): a row per talker, a column per consonant, each cell the frame on screen at the
+    consonant's midpoint in that talker's first stimulus of it.  Returns None (and writes
+    nothing) for a set of one face."""
+    from PIL import Image, ImageDraw
+
+    cells: dict[tuple[str, str], tuple] = {}
+    for s in stimuli:
+        face = str(s.sidecar.get("model", {}).get("face", ""))
+        symbol = str(s.consonant).upper()
+        for n, seg in key_frames(s.sidecar):
+            if seg["symbol"].rstrip("012") == symbol and (face, symbol) not in cells:
+                cells[face, symbol] = (s.video, n, seg)
+    faces = list(dict.fromkeys(f for f, _ in cells))
+    symbols = list(dict.fromkeys(sym for _, sym in cells))
+    if len(faces) < 2 or not symbols:
+        return None
+    tiles = {}
+    for key, (video, n, _) in cells.items():
+        frame = frames_at(video, [n])[n]
+        tile = Image.fromarray(to_code(to_linear(frame, "bt709"), "srgb"))
+        scale = min(1.0, TILE_MAX_WIDTH / tile.width)
+        if tile.width < TILE_MIN_WIDTH:
+            scale = math.ceil(TILE_MIN_WIDTH / tile.width)
+        tiles[key] = tile.resize((round(tile.width * scale), round(tile.height * scale)))
+    tw, th = next(iter(tiles.values())).size
+    pad, label_w, head_h = 4, 90, 20
+    font = _font(13)
+    sheet = Image.new("RGB", (label_w + len(symbols) * (tw + pad), head_h + len(faces) * (th + pad)),
+                      "white")  # fmt: skip
+    draw = ImageDraw.Draw(sheet)
+    for j, sym in enumerate(symbols):
+        draw.text((label_w + j * (tw + pad) + 2, 2), f"/{sym}/", fill="black", font=font)
+    for i, face in enumerate(faces):
+        y = head_h + i * (th + pad)
+        draw.text((2, y + th // 2 - 7), face, fill="black", font=font)
+        for j, sym in enumerate(symbols):
+            if (face, sym) in tiles:
+                sheet.paste(tiles[face, sym], (label_w + j * (tw + pad), y))
+    meta = {"lipstim:talkers": ",".join(faces), "lipstim:phonemes": ",".join(symbols)}
+    return write_png(out_png, np.asarray(sheet), meta)
+
+
 def _read_tracks(path: Path, fps: Fraction):
     from coarticulation.tracks import Tracks
 
@@ -267,6 +314,13 @@ def index_page(
             f"<figcaption>{_esc(s.video.name)}: {_esc(sc.get('input', ''))}, "
             f"{_esc(s.condition)}</figcaption>{sheet_img}</figure>"
         )
+    grid = base / REVIEW_DIR / TALKER_GRID
+    grid_html = (
+        f'<h2>Talkers</h2><p>Each talker at each consonant\'s midpoint.</p><img class="sheet" '
+        f'src="{_esc(_rel(grid, base))}" alt="talker by phoneme grid">'
+        if grid.is_file()
+        else ""
+    )
     summary = ""
     if validation:
         v = validation["summary"]
@@ -296,7 +350,7 @@ this browser reads from each file; "sidecar" is the duration lipstim recorded.</
 {chr(10).join(rows)}
 </tbody>
 </table>
-{chr(10).join(figures)}
+{grid_html}{chr(10).join(figures)}
 <script>{SCRIPT}</script>
 </body>
 </html>
@@ -319,5 +373,10 @@ def review_set(stimuli: Sequence, out_dir: str | Path, validation: dict | None =
         if tracks_path is not None and not tracks_path.is_file():
             tracks_path = None
         written["tracks"].append(track_plot(s.sidecar, tracks_path, folder / f"{stem}.tracks.png"))
+    grid = talker_grid(stimuli, folder / TALKER_GRID)
+    if grid is None:
+        (folder / TALKER_GRID).unlink(missing_ok=True)  # a grid of an earlier, larger set
+    else:
+        written["talkers"] = [grid]
     written["index"] = index_page(stimuli, base, validation)
     return written

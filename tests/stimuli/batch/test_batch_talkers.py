@@ -62,3 +62,10 @@ def test_a_three_talker_by_three_consonant_set(tmp_path):
     assert "by talker:" in report
     for face in ("amara", "tom", "leo"):
         assert f"  {face}: 3 pass, 0 with warnings, 0 fail" in report, report[:600]
+    # The review page's talker x phoneme grid: a row per talker, a column per consonant.
+    from stimuli.encode.frames import read_frame
+
+    grid, meta = read_frame(out / "review" / "talkers.png")
+    assert meta["lipstim:talkers"] == "amara,leo,tom" and meta["lipstim:phonemes"] == "B,F,M"
+    assert grid.shape[0] > 3 * 72 and grid.shape[1] > 3 * 96
+    assert 'src="review/talkers.png"' in (out / "index.html").read_text()
