@@ -61,7 +61,7 @@ BODY_VERTICES = 13380
 #: Bump when head_geometry's result changes for the same inputs (its disk cache key).
 GEOMETRY_SCHEME = "hm08-head/1"
 #: Bump when a mix of targets' geometry changes for the same inputs (added to the key).
-TARGETS_SCHEME = "hm08-targets/4"
+TARGETS_SCHEME = "hm08-targets/5"
 
 
 def head_geometry(
@@ -160,10 +160,10 @@ def _uncross_lips(cut_head, moved: np.ndarray, max_rings: int) -> np.ndarray:
     """``moved`` (the cut head's vertices under a mix of targets, mm) with the inner lips
     uncrossed.  The targets' offsets of the inner lips assume the mouth bag, which is gone:
     on thick lips they cross each other behind the opening.  If the smooth (subdivided)
-    surface crosses itself within 40 mm of the mouth, the offsets within k edge rings of the
-    opening are replaced by the harmonic fill of those around them (so they move with the
-    lips around them), for the smallest k up to ``max_rings`` that leaves no crossing; a mix
-    that crosses nothing is left as it is."""
+    surface crosses itself within 40 mm of the mouth, the offsets of the rings 1 to k around
+    the opening are replaced by the harmonic fill of those around them (so they move with
+    the lips around them), for the smallest k up to ``max_rings`` that leaves no crossing;
+    if none does, rings 0 (the opening) to k.  A mix that crosses nothing is left as it is."""
     from stimuli.face.geometry import intersecting_pairs
     from stimuli.face.makehuman.target import harmonic_fill, ring_distance
 
@@ -184,11 +184,14 @@ def _uncross_lips(cut_head, moved: np.ndarray, max_rings: int) -> np.ndarray:
     ring = ring_distance(q, len(moved), cut_head.mouth_loop, max_rings)
     offsets = moved - cut_head.vertices
     out = moved
-    for k in range(1, max_rings + 1):
-        free = (ring >= 0) & (ring <= k)
-        out = cut_head.vertices + harmonic_fill(offsets, q, free)
-        if not crossing(out).size:
-            break
+    # The opening itself keeps its offsets if that is enough (the lining is built from it);
+    # only if no k clears the crossing does the fill take in the opening too.
+    for first in (1, 0):
+        for k in range(1, max_rings + 1):
+            free = (ring >= first) & (ring <= k)
+            out = cut_head.vertices + harmonic_fill(offsets, q, free)
+            if not crossing(out).size:
+                return out
     return out
 
 

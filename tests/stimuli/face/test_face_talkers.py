@@ -206,11 +206,11 @@ def crossings(face, values) -> int:
 
 
 REST, CLOSED, WIDE = {}, {"lip_closure": 1.0, "orbicularis_oris": 0.3}, {"jaw_deg": 25.0}
-#: Measured: the lips' lining crosses the lower lip's inner face at rest (leo, 54 pairs) or
-#: the upper lining folds on itself (sofia, 6 pairs), inside the mouth.
-UNCLEAN_AT_REST = {"leo", "sofia"}
+#: Measured: the upper lining folds on itself near the corners, 20 mm behind the lips (sofia:
+#: 6 pairs at rest, 12 with the jaw at 25 degrees).
+UNCLEAN_AT_REST = {"sofia"}
 #: Measured: full closure (lip_closure 1, orbicularis 0.3) makes the upper and lower linings
-#: cross (arjun 78, hiro 142, leo 61, mei 113, ruth 42, sofia 28, tom 9 pairs); the contact
+#: cross (arjun 78, hiro 142, leo 19, mei 113, ruth 42, sofia 28, tom 9 pairs); the contact
 #: constraint's closure is tuned on the hm08 base mesh.  The lips still close (aperture and
 #: contour gap below).
 UNCLEAN_AT_CLOSURE = {"arjun", "hiro", "leo", "mei", "ruth", "sofia", "tom"}
