@@ -17,6 +17,7 @@ import numpy as np
 
 from coarticulation.timebase import fps_string, frame_times, parse_fps
 from visemes.errors import LipstimError
+from visemes.inputfiles import parse_guard, read_input
 from visemes.segments import Segment
 
 JSON_FORMAT = "lipstim-tracks/1"
@@ -103,9 +104,10 @@ class Tracks:
         """
         path = Path(path)
         try:
-            rows = list(csv.reader(path.read_text(encoding="utf-8").splitlines()))
-        except OSError as exc:
-            raise LipstimError(f"{path}: cannot read ({exc.strerror})") from None
+            text = read_input(path, "tracks").decode("utf-8")
+        except UnicodeDecodeError:
+            raise LipstimError(f"{path}: not UTF-8 text; save the file as UTF-8") from None
+        rows = list(csv.reader(text.splitlines()))
         if not rows or rows[0][:1] != ["time"] or len(rows[0]) < 2:
             raise LipstimError(f"{path}, line 1: header must be 'time,<channel>,...'")
         header, body = rows[0], rows[1:]
@@ -171,10 +173,10 @@ class Tracks:
         Raises LipstimError naming the file and the key for a malformed file.
         """
         path = Path(path)
+        raw = read_input(path, "tracks")
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise LipstimError(f"{path}: cannot read ({exc.strerror})") from None
+            with parse_guard(str(path), "JSON"):
+                data = json.loads(raw.decode("utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise LipstimError(f"{path}: not valid JSON ({exc}); write it with to_json") from None
         if not isinstance(data, dict) or data.get("format") != JSON_FORMAT:

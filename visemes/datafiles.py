@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from visemes.errors import LipstimError
+from visemes.inputfiles import parse_guard, read_input
 
 
 class DataTable:
@@ -98,10 +99,7 @@ def load_table(package: str, name_or_path: str | Path) -> DataTable:
     if is_path:
         path = Path(name_or_path)
         origin = str(path)
-        try:
-            raw = path.read_bytes()
-        except OSError as exc:
-            raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
+        raw = read_input(path, "table")
     else:
         resource = resources.files(package).joinpath("data", f"{text_name}.toml")
         origin = f"{package}:data/{text_name}.toml"
@@ -117,7 +115,8 @@ def load_table(package: str, name_or_path: str | Path) -> DataTable:
             )
         raw = resource.read_bytes()
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        with parse_guard(origin, "TOML"):
+            data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise LipstimError(f"{origin}: not UTF-8 text; save the file as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:

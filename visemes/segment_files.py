@@ -21,6 +21,7 @@ import math
 from pathlib import Path
 
 from visemes.errors import LipstimError
+from visemes.inputfiles import parse_guard, read_input
 from visemes.labels import LabelReader, is_noise_label, is_silence_label
 from visemes.segments import SILENCE, Segment
 
@@ -39,14 +40,13 @@ def read_segments(path: str | Path) -> list[Segment]:
     path = Path(path)
     origin = str(path)
     try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
+        text = read_input(path, "segments").decode("utf-8-sig")
     except UnicodeDecodeError:
         raise LipstimError(f"{origin}: not UTF-8 text; save the file as UTF-8") from None
     suffix = path.suffix.lower()
     if suffix == ".json":
-        rows = _json_rows(text, origin)
+        with parse_guard(origin, "JSON"):
+            rows = _json_rows(text, origin)
     elif suffix in (".csv", ".txt"):
         rows = _csv_rows(text, origin)
     else:

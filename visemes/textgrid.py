@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from visemes.errors import LipstimError
+from visemes.inputfiles import read_input
 from visemes.segments import SILENCE, Segment
 
 
@@ -187,10 +188,7 @@ def _scan(path):
 
     path = Path(path)
     origin = str(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise LipstimError(f"{origin}: cannot read ({exc.strerror})") from None
+    raw = read_input(path, "textgrid")
     text = decode_textgrid(raw, origin)
     return origin, text, scan_textgrid(text, origin)
 

@@ -38,6 +38,8 @@ from pathlib import Path
 
 from stimuli.batch.sources import degradations_table_sha256, file_sha256
 from stimuli.batch.spec import StimulusSpec
+from visemes.errors import LipstimError
+from visemes.inputfiles import parse_guard, read_input
 
 FORMAT = "lipstim-batch-input/1"  # unchanged since lipstim batch introduced it: old folders resume
 
@@ -103,7 +105,7 @@ def face_digest(face: str) -> str:
         text = json.dumps(face_data(face).data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
     if "/" in face or face.endswith(".toml"):
-        data = Path(face).read_bytes()
+        data = read_input(face, "table")
     else:
         data = resources.files("stimuli.face").joinpath("data", f"{face}.toml").read_bytes()
     return hashlib.sha256(data).hexdigest()
@@ -117,8 +119,9 @@ def face_files(face: str) -> dict[str, str]:
     import tomllib
 
     try:
-        table = tomllib.loads(Path(face).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        with parse_guard(face, "TOML"):
+            table = tomllib.loads(read_input(face, "table").decode("utf-8"))
+    except (LipstimError, ValueError):
         return {}  # the face loader reports it, with its file and line
     mesh = table.get("mesh") if table.get("meta", {}).get("kind") == "lipstim-rig" else None
     if not isinstance(mesh, dict) or not isinstance(mesh.get("path"), str):

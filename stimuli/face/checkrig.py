@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from visemes.errors import LipstimError
+from visemes.inputfiles import parse_guard, read_input
 
 SURFACE = (
     "mouth_corner_l",
@@ -56,9 +57,12 @@ def check_rig(rig_path: str | Path, mesh_path: str | Path | None = None) -> list
     rig_path = Path(rig_path)
     out: list[str] = []
     try:
-        data = tomllib.loads(rig_path.read_text())
-    except OSError as exc:
-        return [f"error: {rig_path}: cannot read ({exc.strerror})"]
+        with parse_guard(str(rig_path), "TOML"):
+            data = tomllib.loads(read_input(rig_path, "table").decode("utf-8"))
+    except LipstimError as exc:
+        return [f"error: {exc}"]
+    except UnicodeDecodeError:
+        return [f"error: {rig_path}: not UTF-8 text; save the file as UTF-8"]
     except tomllib.TOMLDecodeError as exc:
         return [f"error: {rig_path}: invalid TOML: {exc}"]
     if data.get("meta", {}).get("kind") != "lipstim-rig":
