@@ -103,6 +103,13 @@ def command_parser(parser: argparse.ArgumentParser, name: str | None) -> argpars
     return parser
 
 
+def printable(text: str) -> str:
+    """``text`` with control characters (ESC, BEL, CR, newlines ... from an input string or
+    a TextGrid label) written as escapes, so an error stays one line and cannot drive the
+    terminal."""
+    return "".join(ch if ch.isprintable() or ch == " " else repr(ch)[1:-1] for ch in text)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(
@@ -116,14 +123,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.handlers[args.command](args)
     except LipstimError as exc:
-        print(f"lipstim: error: {exc}", file=sys.stderr)
+        print(f"lipstim: error: {printable(str(exc))}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("lipstim: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # disk full, permission denied ...: one line, where and why
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
-        print(f"lipstim: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print(f"lipstim: error: {printable(f'{exc.strerror or exc}{where}')}", file=sys.stderr)
         return 1
 
 

@@ -60,6 +60,12 @@ def contact_sheet(video: str | Path, sidecar: dict, out_png: str | Path) -> Path
     from PIL import Image, ImageDraw
 
     keys = key_frames(sidecar)
+    if not keys:  # a video without phonemes (degraded with no sidecar beside it): the
+        # first, middle and last frames
+        last = max(int(sidecar.get("frame_count", 1)) - 1, 0)
+        fps = float(Fraction(sidecar.get("fps", "30")))
+        keys = [(n, {"symbol": f"frame {n}", "start": n / fps, "end": n / fps})
+                for n in sorted({0, last // 2, last})]  # fmt: skip
     frames = frames_at(video, [n for n, _ in keys])
     h, w = next(iter(frames.values())).shape[:2]
     if w < TILE_MIN_WIDTH:  # small (cropped) frames: whole-pixel enlargement, room for labels

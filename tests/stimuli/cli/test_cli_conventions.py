@@ -132,3 +132,16 @@ def test_top_level_usage_errors():
     assert quiet_after.returncode == quiet_before.returncode == 0
     assert quiet_after.stdout == quiet_before.stdout
     assert quiet_after.stdout.split()[:3] == ["sil", "0.000000", "0.300000"]
+
+
+def test_control_characters_in_input_are_escaped_in_errors(tmp_path):
+    """An ESC or BEL in an argument (or a label) cannot drive the terminal or break the
+    one-line error: it is written as an escape."""
+    from stimuli.cli.main import printable
+
+    assert printable("a\x1b[2Jb\x07c\nd é") == "a\\x1b[2Jb\\x07c\\nd é"
+    proc = lipstim("say", "a/b/a", "--face", "bad\x1b[31mname\x07", "-o", tmp_path / "x.mp4")
+    assert proc.returncode == 1
+    assert "\x1b" not in proc.stderr and "\x07" not in proc.stderr
+    assert "unknown face 'bad\\x1b[31mname\\x07'" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

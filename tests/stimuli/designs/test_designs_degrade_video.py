@@ -236,3 +236,22 @@ def test_equalised_set_reaches_the_targets_as_decoded(tmp_path):
     spread_after = np.ptp([r["output_mean"] for r in rec["stimuli"]])
     assert spread_after < 0.05 * spread_before
     assert rec["target_mean"] == pytest.approx(np.mean([m for m, _ in before]), rel=0.02)
+
+
+@pytest.mark.render
+def test_degrade_of_a_video_without_its_sidecar_is_reviewed_on_its_frames(tmp_path):
+    """An MP4 with no sidecar beside it (no phonemes) is degraded and reviewed: its contact
+    sheet holds the first, middle and last frames (this once raised StopIteration)."""
+    from conftest import lipstim
+    from stimuli.encode.frames import read_frame
+
+    made = tmp_path / "made" / "aba.mp4"
+    assert lipstim("say", "a/b/a", "--size", "64x48", "-o", made, "-q").returncode == 0
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "aba.mp4").write_bytes(made.read_bytes())
+    proc = lipstim("degrade", alone / "aba.mp4", "--apply", "blur:sigma=3", "-o", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    _, meta = read_frame(tmp_path / "out" / "review" / "aba.contact.png")
+    frames = int(json.loads((made.with_suffix(".json")).read_text())["frame_count"])
+    assert meta["lipstim:key_frames"] == f"0,{(frames - 1) // 2},{frames - 1}"
