@@ -74,12 +74,20 @@ def read_wav(path: str | Path) -> Audio:
 
 def write_wav(path: str | Path, samples: np.ndarray, rate: int) -> Path:
     """Write mono int16 ``samples`` as a PCM WAV file (plain; callers handle atomicity)."""
+    import io
+
     path = Path(path)
-    with wave.open(str(path), "wb") as w:
+    buf = io.BytesIO()  # built in memory: a failing disk is one OSError naming the file, with
+    with wave.open(buf, "wb") as w:  # no half-closed Wave_write left to complain at exit
         w.setnchannels(1)
         w.setsampwidth(2)
         w.setframerate(int(rate))
         w.writeframes(np.ascontiguousarray(samples, dtype="<i2").tobytes())
+    try:
+        path.write_bytes(buf.getvalue())
+    except OSError as exc:  # no partial file; and a write error carries no file name
+        path.unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     return path
 
 
