@@ -50,6 +50,24 @@ def standard_muscle_names() -> set[str]:
     return names
 
 
+def _array(value, shape: tuple, rig_path, key: str):
+    """``(array, None)`` if ``value`` is finite numbers of ``shape``, else ``(None, error
+    line)`` naming the file and key."""
+    try:
+        if isinstance(value, bool) or (
+            isinstance(value, list)
+            and any(isinstance(x, (bool, str)) for x in np.ravel(np.asarray(value, dtype=object)))
+        ):
+            raise TypeError
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != shape or not np.all(np.isfinite(a)):
+        want = "a number" if shape == () else f"{'x'.join(map(str, shape))} numbers"
+        return None, f"error: {rig_path}: key '{key}': must be {want}, got {value!r:.60}"
+    return a, None
+
+
 def check_rig(rig_path: str | Path, mesh_path: str | Path | None = None) -> list[str]:
     """The findings for a rig (empty: all good)."""
     import tomllib
@@ -71,15 +89,27 @@ def check_rig(rig_path: str | Path, mesh_path: str | Path | None = None) -> list
         ]
     if mesh_path is not None:
         data.setdefault("mesh", {})["path"] = str(Path(mesh_path).resolve())
-    t = np.asarray(data.get("mesh", {}).get("transform", np.eye(4)), dtype=np.float64)
-    if t.shape == (4, 4):
-        s = data.get("mesh", {}).get("scale_to_mm", 1.0)
-        r = t[:3, :3] / s
-        if not np.allclose(r @ r.T, np.eye(3), atol=1e-4) or np.linalg.det(r) < 0:
-            out.append(
-                f"error: {rig_path}: [mesh] transform is not a rotation times scale_to_mm ({s}); rerun lipstim rig"
-            )
-    lm = {k: np.asarray(v, dtype=np.float64) for k, v in data.get("landmarks", {}).items()}
+    mesh = data.get("mesh", {}) if isinstance(data.get("mesh", {}), dict) else {}
+    t, bad_t = _array(mesh.get("transform", np.eye(4).tolist()), (4, 4), rig_path, "mesh.transform")
+    s, bad_s = _array(mesh.get("scale_to_mm", 1.0), (), rig_path, "mesh.scale_to_mm")
+    if bad_t or bad_s or not (float(s) > 0):
+        return [e for e in (bad_t, bad_s) if e] or [
+            f"error: {rig_path}: key 'mesh.scale_to_mm': must be a number > 0, got {float(s):g}"
+        ]
+    r = t[:3, :3] / float(s)
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-4) or np.linalg.det(r) < 0:
+        out.append(
+            f"error: {rig_path}: [mesh] transform is not a rotation times scale_to_mm "
+            f"({float(s):g}); rerun lipstim rig"
+        )
+    lm, bad = {}, []
+    landmarks = data.get("landmarks", {})
+    for k, v in landmarks.items() if isinstance(landmarks, dict) else ():
+        lm[k], problem = _array(v, (3,), rig_path, f"landmarks.{k}")
+        if problem:
+            bad.append(problem)
+    if bad:
+        return bad
     from stimuli.face.usermesh import REQUIRED
 
     missing = [

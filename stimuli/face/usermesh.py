@@ -22,6 +22,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -112,9 +113,10 @@ def read_landmarks(path: str | Path) -> tuple[dict[str, np.ndarray], str]:
         if not (
             isinstance(value, list)
             and len(value) == 3
-            and all(isinstance(v, int | float) for v in value)
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            and all(math.isfinite(v) for v in value)
         ):
-            raise table.error(f"landmarks.{name}", "must be [x, y, z] (numbers)")
+            raise table.error(f"landmarks.{name}", "must be [x, y, z] (finite numbers)")
         out[name] = np.asarray(value, dtype=np.float64)
     missing = [k for k in REQUIRED if k not in out]
     if missing:

@@ -172,7 +172,19 @@ def test_check_rig_says_what_is_wrong(exported, tmp_path):
         d["landmarks"]["mentalis_origin"] = [0.0, 400.0, 0.0]
         d["landmarks"]["mentalis_insertion"] = [0.0, 420.0, 0.0]
 
+    def word_scale(d):
+        d["mesh"]["scale_to_mm"] = "big"
+
+    def nan_landmark(d):
+        d["landmarks"]["chin"] = [float("nan"), 0.0, 0.0]
+
+    def short_landmark(d):
+        d["landmarks"]["nose_tip"] = [1.0, 2.0]
+
     cases = {
+        "scale": (word_scale, "error", "key 'mesh.scale_to_mm': must be a number, got 'big'"),
+        "nan": (nan_landmark, "error", "key 'landmarks.chin': must be 3 numbers"),
+        "short": (short_landmark, "error", "key 'landmarks.nose_tip': must be 3 numbers"),
         "condyles": (swap_condyles, "error", "jaw"),
         "chin": (drop_chin, "error", "chin is missing"),
         "name": (odd_muscle, "warning", "not a standard muscle name"),
@@ -266,3 +278,16 @@ def test_cli_face_rig_check_rig_and_still(tmp_path):
     assert (
         bad.returncode == 1 and bad.stderr.count("\n") == 1 and "unknown phoneme 'XX'" in bad.stderr
     )
+
+
+def test_a_landmark_that_is_not_finite_is_refused_by_name(tmp_path):
+    """NaN or inf in a landmarks file is a one-line error citing the key (it once reached the
+    rig's SVD, which failed to converge)."""
+    from stimuli.face.usermesh import read_landmarks
+    from visemes.errors import LipstimError
+
+    for bad in ("nan", "inf", "true"):
+        path = tmp_path / f"{bad}.landmarks.toml"
+        path.write_text(f'[meta]\nunits = "mm"\n[landmarks]\nnose_tip = [{bad}, 0.0, 1.0]\n')
+        with pytest.raises(LipstimError, match=r"key 'landmarks.nose_tip': must be \[x, y, z\]"):
+            read_landmarks(path)
