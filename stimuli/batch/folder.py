@@ -94,8 +94,17 @@ class BatchFolder:
                 f"refusing to write {relpath!r}: not a plain path inside {self.root}"
             )
         path = self.root.joinpath(*pure.parts)
-        path.parent.mkdir(parents=True, exist_ok=True)
         root = self.root.resolve()
+        # Resolved and checked before anything is created: the deepest part that exists (a
+        # dangling symlink counts) must lie inside the output folder.
+        probe = path.parent
+        while not probe.exists() and not probe.is_symlink() and probe != self.root:
+            probe = probe.parent
+        if not probe.resolve().is_relative_to(root):
+            raise LipstimError(
+                f"refusing to write {path}: a symlink leads out of the output folder {self.root}"
+            )
+        path.parent.mkdir(parents=True, exist_ok=True)
         if not path.parent.resolve().is_relative_to(root):
             raise LipstimError(
                 f"refusing to write {path}: a symlink leads out of the output folder {self.root}"
@@ -218,8 +227,12 @@ class BatchFolder:
         for d in list(dirs):
             if d.is_dir() and not d.is_symlink():
                 dirs.update(p for p in d.glob("*_frames") if p.is_dir() and not p.is_symlink())
+        root = self.root.resolve()
         for d in sorted(dirs):
-            if not d.is_dir():
+            # never into a symlinked folder, nor one that resolves out of the output folder
+            if not d.is_dir() or (d != self.root and d.is_symlink()):
+                continue
+            if not d.resolve().is_relative_to(root):
                 continue
             for p in d.iterdir():
                 if PARTIAL.match(p.name) and p.is_file() and not p.is_symlink():

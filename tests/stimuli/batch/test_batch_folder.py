@@ -64,7 +64,26 @@ def test_targets_stay_inside_the_folder(tmp_path):
     (tmp_path / "out" / "f.mp4").symlink_to(outside / "f.mp4")
     with pytest.raises(LipstimError, match="symlink"):
         folder.target("f.mp4")
-    assert list(outside.iterdir()) == []
+    # A deeper folder through the symlink is refused before anything is created out there.
+    with pytest.raises(LipstimError, match="a symlink leads out of the output folder"):
+        folder.target("link/new/deeper/x.mp4")
+    (tmp_path / "out" / "dangling").symlink_to(tmp_path / "nowhere")
+    with pytest.raises(LipstimError, match="a symlink leads out of the output folder"):
+        folder.target("dangling/x.mp4")
+    assert list(outside.iterdir()) == [] and not (tmp_path / "nowhere").exists()
+
+
+def test_clean_never_follows_a_symlinked_stimulus_folder_out(tmp_path):
+    """A stimulus folder that is a symlink out of the output folder is not cleaned: the
+    partial-looking file out there stays."""
+    out, outside = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    outside.mkdir()
+    victim = outside / ".keep.mp4.partial-42"
+    victim.write_bytes(b"not ours")
+    (out / "v").symlink_to(outside)
+    assert BatchFolder(out).clean({"v"}) == []
+    assert victim.read_bytes() == b"not ours"
 
 
 def test_finished_means_marker_with_same_hash_and_intact_files(tmp_path):
