@@ -288,7 +288,10 @@ def talker_table(talker: Talker, origin: str) -> DataTable:
     base = load_face_table(BASE_FACE)
     data = copy.deepcopy(dict(base.data))
     looks = load_looks()
-    recipe = load_face_table(str(data["meta"].get("recipe", "default"))).data["colours"]
+    rig = load_table("stimuli.face", "talker_rig")
+    # the recipe as the human head has it: its own values over its recipe's
+    recipe_data = _merge(load_face_table(str(data["meta"].get("recipe", "default"))).data, data)
+    recipe = recipe_data["colours"]
     data["meta"] = {**data["meta"], "kind": MAKEHUMAN_KIND, "name": talker.name,
                     "description": talker.description or talker.spec(),
                     "talker": talker.record()}  # fmt: skip
@@ -298,7 +301,6 @@ def talker_table(talker: Talker, origin: str) -> DataTable:
         targets[path] = targets.get(path, 0.0) + w
     mh = data["makehuman"]
     mh["targets"] = {k: round(v, 12) for k, v in sorted(targets.items())}
-    rig = load_table("stimuli.face", "talker_rig")
     mh["lip_fill_rings"] = int(rig.number(rig.section("lips"), "fill_rings", "lips", 0, 10))
     mh["paint"] = {**mh["paint"], "seed": talker.seed}
     skin = skin_albedo(talker.skin, looks)
@@ -312,10 +314,8 @@ def talker_table(talker: Talker, origin: str) -> DataTable:
     colours["iris"] = list(looks.section("eye_colours")[talker.eyes])
     data["colours"] = colours
     mh["brows"] = {**mh["brows"], **_brows(talker, looks)}
-    # the sizes as the human head has them: its own values over its recipe's
-    recipe_data = _merge(load_face_table(str(data["meta"].get("recipe", "default"))).data, data)
-    scale = interior_scale(mh, tuple(sorted(mh["targets"].items())), mh["lip_fill_rings"])
-    for key, value in _scaled_interior(recipe_data, scale).items():
+    scale = interior_scale(rig, mh, tuple(sorted(mh["targets"].items())), mh["lip_fill_rings"])
+    for key, value in _scaled_interior(rig, recipe_data, scale).items():
         *path, last = key.split(".")
         node = data
         for part in path:
@@ -324,12 +324,11 @@ def talker_table(talker: Talker, origin: str) -> DataTable:
     return DataTable(data, f"{origin} (a talker on {base.origin})")
 
 
-def interior_scale(mh: dict, targets: tuple, fill_rings: int) -> float:
-    """The talker's lower-face size over the base mesh's (``talker_rig.toml``): the mean of
-    the mouth-width and stomion-to-gnathion ratios, clamped."""
+def interior_scale(rig: DataTable, mh: dict, targets: tuple, fill_rings: int) -> float:
+    """The talker's lower-face size over the base mesh's (``rig``: ``talker_rig.toml``): the
+    mean of the mouth-width and stomion-to-gnathion ratios, clamped."""
     from stimuli.face.human import head_geometry
 
-    rig = load_table("stimuli.face", "talker_rig")
     sec = rig.section("interior")
     lo = rig.number(sec, "min_scale", "interior", 0.1, 1.0)
     hi = rig.number(sec, "max_scale", "interior", 1.0, 10.0)
@@ -349,9 +348,8 @@ def interior_scale(mh: dict, targets: tuple, fill_rings: int) -> float:
     return float(np.clip(0.5 * (w1 / w0 + h1 / h0), lo, hi))
 
 
-def _scaled_interior(recipe: dict, scale: float) -> dict:
-    """``{dotted key: value * scale}`` for ``talker_rig.toml``'s ``interior.keys``."""
-    rig = load_table("stimuli.face", "talker_rig")
+def _scaled_interior(rig: DataTable, recipe: dict, scale: float) -> dict:
+    """``{dotted key: value * scale}`` for ``rig``'s (``talker_rig.toml``) ``interior.keys``."""
     keys = rig.section("interior").get("keys")
     if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
         raise rig.error("interior.keys", "must be a list of dotted keys of the recipe face")
