@@ -18,6 +18,7 @@ from coarticulation.rules import RuleSet, load_rules
 from coarticulation.timebase import DEFAULT_FPS, frame_count, frame_times, parse_fps
 from coarticulation.tracks import Tracks
 from visemes.errors import LipstimError
+from visemes.limits import check_utterance
 from visemes.segments import SILENCE, Segment
 from visemes.targets import TargetTable, load_targets
 
@@ -58,6 +59,7 @@ def make_tracks(
     registry = methods()
     if method not in registry:
         raise LipstimError(f"unknown blending method '{method}'; valid: {', '.join(registry)}")
+    check_utterance(segments)  # before any frame is made
     func, accepted = registry[method]
     unknown = sorted(set(params) - set(accepted))
     if unknown:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import itertools
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from stimuli.batch.values import SAFE_PART, Bad
 from stimuli.designs.pipeline.stimulus import Settings
 from visemes.datafiles import DataTable, load_table
 from visemes.errors import LipstimError
+from visemes.limits import MAX_LISTS, MAX_STIMULI
 
 SECTIONS = (
     "experiment", "factors", "settings", "degradations", "continuum", "exclude", "naming",
@@ -136,6 +138,9 @@ def _check_trial_list_options(table: DataTable, options: Mapping[str, Any]) -> N
             )
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise table.error(where, f"must be a whole number >= 0, got {value!r}")
+        if key == "lists" and value > MAX_LISTS:
+            raise table.error(where, f"{value} lists is more than the {MAX_LISTS} lipstim allows "
+                                     "(docs/limits.md)")  # fmt: skip
 
 
 def _check_outputs(table: DataTable, outputs: Mapping[str, Any]):
@@ -384,6 +389,11 @@ def load_design(path: str | Path) -> Design:
     _check_audio(table, factors, fixed, audio_switch)
 
     defaults = _defaults(ctx, fields)
+    size = math.prod(len(v) for v in factors.values())
+    if size > MAX_STIMULI:  # before the product is made
+        raise table.error("factors", f"the factors make {size} stimuli, more than the "
+                                     f"{MAX_STIMULI} lipstim allows in one design "
+                                     "(docs/limits.md); split the design into several files")  # fmt: skip
     combos = [
         dict(zip(factors, values, strict=True)) for values in itertools.product(*factors.values())
     ]

@@ -79,9 +79,12 @@ def check_specs(specs: Sequence[StimulusSpec]) -> None:
     input, setting, audio file or face is a one-line error and leaves no folder behind.
     Recipes were checked when they were made (their planners)."""
     from stimuli.designs.pipeline.stimulus import check_stimulus
+    from visemes.limits import check_utterance
 
     seen = set()
     for spec in specs:
+        if spec.recipe is not None and hasattr(spec.recipe, "segments"):
+            check_utterance(spec.recipe.segments)  # a timed input (TextGrid, segment file)
         key = (spec.text, spec.settings)
         if spec.recipe is None and key not in seen:
             seen.add(key)

@@ -293,8 +293,11 @@ def list_options(p: argparse.ArgumentParser) -> None:
 
 
 def check_lists(args) -> None:
+    from visemes.limits import MAX_LISTS, check_count
+
     if args.lists < 0:
         raise LipstimError(f"--lists {args.lists}: give 0 (none) or more")
+    check_count(args.lists, MAX_LISTS, "--lists")
 
 
 def runner_options(p: argparse.ArgumentParser, what: str, workers: bool = True) -> None:

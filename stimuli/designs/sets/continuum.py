@@ -44,6 +44,7 @@ step finished with the same key and intact files and renders the rest.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -72,6 +73,7 @@ from stimuli.designs.sets.continuum_tracks import (
 )
 from stimuli.encode.files import write_atomic
 from visemes.errors import LipstimError
+from visemes.limits import MAX_STEPS, MAX_STEPS_PER_AXIS, check_count
 
 FORMAT = "lipstim-continuum/1"
 SWEEP_TAGS = ("w", "x")
@@ -229,6 +231,9 @@ def parse_steps(text: str | int | Sequence[int], n_axes: int) -> tuple[int, ...]
         )
     if any(c < 2 for c in counts):
         raise LipstimError(f"--steps {'x'.join(map(str, counts))}: each axis needs at least 2")
+    for c in counts:
+        check_count(c, MAX_STEPS_PER_AXIS, "--steps on one axis")
+    check_count(math.prod(counts), MAX_STEPS, f"--steps {'x'.join(map(str, counts))} in all")
     return tuple(counts)
 
 
