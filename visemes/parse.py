@@ -26,6 +26,7 @@ from pathlib import Path
 
 from visemes.durations import lead_silence, time_phones
 from visemes.errors import LipstimError
+from visemes.labels import is_silence_label
 from visemes.notation import from_ipa, ipa_letters, is_arpabet_token, parse_arpabet
 from visemes.segments import Phone, Segment
 from visemes.shorthand import parse_shorthand, shorthand_table
@@ -101,6 +102,12 @@ def phones_from_input(
         raise LipstimError(f"unknown notation '{notation}'; valid: {', '.join(NOTATIONS)}")
     kind = detect_notation(text) if notation == "auto" else notation
     s = text.strip()
+    if notation == "auto" and all(is_silence_label(t) for t in s.split()):
+        raise LipstimError(
+            f"'{s}' is a silence label, not speech (as text it would be read as a word); "
+            "for a face at rest add --lead-in-ms to a stimulus, or write the word inline, "
+            f"e.g. {s}{{S IH1 L}}"
+        )
     if kind == "shorthand":
         return [Phone(sym, st) for sym, st in parse_shorthand(s)]
     if kind == "arpabet":

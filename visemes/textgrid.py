@@ -161,8 +161,10 @@ def read_textgrid(
         t = end
     if phones.xmax > t + 1e-9:
         add(SILENCE, t, phones.xmax)
-    if not segments:
-        raise LipstimError(f"{origin}: tier '{phones.name}' has no intervals")
+    if all(seg.symbol == SILENCE for seg in segments):
+        what = "no intervals" if not p_entries else "only silence (empty, sil or sp intervals)"
+        raise LipstimError(f"{origin}, line {phones.line}: tier '{phones.name}' has {what}: no "
+                           "phone to say; give the tier of the aligned phones (--tier)")  # fmt: skip
     return segments
 
 

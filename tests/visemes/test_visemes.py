@@ -133,3 +133,15 @@ def test_user_table_overrides_one_phoneme(tmp_path):
     mine.write_text(text.replace("[AA]\njaw_deg = 14.0", "[AA]\njaw_deg = 18.0"))
     assert load_targets(mine)["AA"].values["jaw_deg"] == 18.0
     assert load_targets()["AA"].values["jaw_deg"] == 14.0
+
+
+def test_a_silence_label_alone_is_not_read_as_a_word():
+    """'sil' (or 'sp', 'SIL') alone was read as the English word S IH1 L; it is an error that
+    says how to get a face at rest, or the word."""
+    from visemes.errors import LipstimError
+    from visemes.parse import phones_from_input
+
+    for text in ("sil", "sp", "SIL", " sil  sp "):
+        with pytest.raises(LipstimError, match="is a silence label, not speech"):
+            phones_from_input(text)
+    assert [p.symbol for p in phones_from_input("sil{S IH1 L}")] == ["S", "IH", "L"]

@@ -366,3 +366,23 @@ def test_unreadable_files(tmp_path):
         read_textgrid(path)
     with pytest.raises(LipstimError, match="cannot read"):
         read_textgrid(tmp_path / "missing.TextGrid")
+
+
+def test_a_tier_without_phones_is_an_error_not_silence(tmp_path):
+    """An empty phone tier, or one of only silences, names the file, line and tier (it was
+    read as one long silence)."""
+    from conftest import write_praat_textgrid
+
+    only_sil = write_praat_textgrid(
+        tmp_path / "sil.TextGrid", [Segment("sil", 0.0, 0.4), Segment("sil", 0.4, 1.0)], 1.0
+    )
+    with pytest.raises(LipstimError, match=r"sil.TextGrid, line \d+: tier 'phones' has only "
+                                           r"silence .*no phone to say"):  # fmt: skip
+        read_textgrid(only_sil)
+    from praatio import textgrid
+
+    tg = textgrid.Textgrid()
+    tg.addTier(textgrid.IntervalTier("phones", [], 0.0, 1.0))
+    tg.save(str(tmp_path / "empty.TextGrid"), format="long_textgrid", includeBlankSpaces=False)
+    with pytest.raises(LipstimError, match=r"empty.TextGrid, line \d+: tier 'phones' has no "):
+        read_textgrid(tmp_path / "empty.TextGrid")

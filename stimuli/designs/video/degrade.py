@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from stimuli.designs.video.light import BT709_WEIGHTS, decode, encode, luminance
+from visemes.errors import LipstimError
 
 # Gaussian gain exp(-2 pi^2 sigma^2 f^2) = 1/2 at f = HALF_AMPLITUDE / (pi sigma)
 HALF_AMPLITUDE = math.sqrt(math.log(2.0) / 2.0)
@@ -199,9 +200,13 @@ def oval(
 def crop_box(
     frame_shape: tuple[int, int], cx: float, cy: float, w: int, h: int
 ) -> tuple[int, int, int, int]:
-    """``(top, left, height, width)`` of a ``w`` x ``h`` box centred on ``cx, cy``, kept
-    inside the frame and rounded down to even sizes (H.264 yuv420p needs them)."""
+    """``(top, left, height, width)`` of a ``w`` x ``h`` box centred on ``cx, cy``, moved to
+    lie inside the frame and rounded down to even sizes (H.264 yuv420p needs them).  A box
+    larger than the frame is a one-line LipstimError (it is not shrunk to fit)."""
     rows, cols = frame_shape
+    if w > cols or h > rows:
+        raise LipstimError(f"crop {int(w)}x{int(h)} is larger than the {cols}x{rows} frame; "
+                           f"give w <= {cols} and h <= {rows}")  # fmt: skip
     w = min(int(w) - int(w) % 2, cols - cols % 2)
     h = min(int(h) - int(h) % 2, rows - rows % 2)
     left = int(round(cx - w / 2))

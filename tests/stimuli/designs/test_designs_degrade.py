@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from stimuli.designs.video import degrade
 from stimuli.designs.video.light import decode, encode, luminance, to_code, to_linear
+from visemes.errors import LipstimError
 
 
 def radial_power(img: np.ndarray, face_px: float):
@@ -175,6 +176,12 @@ def test_feathered_oval_ramps_over_the_feather_width():
     st.integers(2, 300),
 )
 def test_crop_box_is_even_and_inside_the_frame(rows, cols, cx, cy, w, h):
+    """A box that fits is even and moved inside the frame; one larger than the frame is an
+    error (it is not shrunk to fit)."""
+    if w > cols or h > rows:
+        with pytest.raises(LipstimError, match=f"is larger than the {cols}x{rows} frame"):
+            degrade.crop_box((rows, cols), cx, cy, w, h)
+        return
     top, left, bh, bw = degrade.crop_box((rows, cols), cx, cy, w, h)
     assert bh % 2 == 0 and bw % 2 == 0 and bh >= 2 and bw >= 2
     assert 0 <= top and top + bh <= rows and 0 <= left and left + bw <= cols
