@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from stimuli.cli.options import (
@@ -158,12 +159,20 @@ def _render(args) -> int:
         tracks = with_phonemes(tracks, segments, f"--phonemes {args.phonemes}")
     if args.fps is None:
         args.fps = fps_string(tracks.fps)
+    from coarticulation.rules import track_channels
+
+    speech = [c.name for c in track_channels()]
+    at_rest = [c for c in speech if c not in tracks.channels]
+    if at_rest and not args.quiet:  # documented: a channel not in the file is at rest (0)
+        print(f"note: {len(at_rest)} of the {len(speech)} speech channels are not in "
+              f"{args.tracks} and stay at rest: {', '.join(at_rest)}", file=sys.stderr)  # fmt: skip
     source = {
         "file": str(args.tracks),
         "sha256": sha256(args.tracks),
         "fps": fps_string(tracks.fps),
         "frames": tracks.n_frames,
         "channels": list(tracks.channels),
+        **({"channels_at_rest": at_rest} if at_rest else {}),
         "phonemes": origin,
     }
     recipe = TracksFile(tracks, f"tracks {args.tracks.name}")

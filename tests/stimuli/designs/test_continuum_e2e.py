@@ -321,3 +321,23 @@ def test_help_of_both_commands_has_examples():
         proc = lipstim(cmd, "--help")
         assert proc.returncode == 0 and "examples:" in proc.stdout
     assert "lipstim continuum b d --steps 7" in lipstim("--help").stdout
+
+
+@pytest.mark.render
+def test_render_of_a_partial_tracks_file_says_which_channels_stay_at_rest(tmp_path):
+    """A tracks file with 2 of the 14 speech channels renders (the others at rest, as
+    documented), and says so: a note on stderr and ``channels_at_rest`` in the sidecar."""
+    csv_path = tmp_path / "jaw.csv"
+    csv_path.write_text("time,jaw_deg,lip_closure\n0,0,0\n0.1,8,0\n0.2,4,0.5\n")
+    out = tmp_path / "jaw.mp4"
+    proc = lipstim("render", csv_path, "--fps", "10", "--size", "64x48", "-o", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "note: 12 of the 14 speech channels are not in" in proc.stderr
+    source = json.loads(out.with_suffix(".json").read_text())["tracks_source"]
+    assert (
+        len(source["channels_at_rest"]) == 12 and "orbicularis_oris" in source["channels_at_rest"]
+    )
+    quiet = lipstim(
+        "render", csv_path, "--fps", "10", "--size", "64x48", "-o", out, "-q", "--force"
+    )
+    assert quiet.returncode == 0 and quiet.stderr == ""
