@@ -148,7 +148,8 @@ class BatchFolder:
     def write_stimulus(
         self, stimulus_id: str, stem: str, input_hash: str, files: dict[str, bytes], info: dict
     ) -> dict[str, str]:
-        """Write one stimulus's files atomically, its sidecar last of them, then its marker.
+        """Write one stimulus's files atomically, its sidecar last of them, then its marker;
+        all of them or none (a failure removes those already written).
 
         ``files`` maps paths relative to the stimulus's folder (``aba.mp4``,
         ``aba_frames/aba_00000.png``) to bytes; ``stem`` is ``folder/id``.  Files listed by an
@@ -160,11 +161,23 @@ class BatchFolder:
         sidecar = f"{stimulus_id}.json"
         old = self.read_marker(stimulus_id)
         self.marker_path(stimulus_id).unlink(missing_ok=True)  # unfinished from here on
+        order = sorted(files, key=lambda r: (r == sidecar, r))
+        targets = {rel: self.target(prefix + rel) for rel in order}  # all checked first
+        for path in targets.values():
+            if path.is_dir():
+                raise LipstimError(f"cannot write {path}: a folder is in the way; remove it")
         written: dict[str, str] = {}
-        for rel in sorted(files, key=lambda r: (r == sidecar, r)):
-            data = files[rel]
-            write_atomic(self.target(prefix + rel), data)
-            written[prefix + rel] = hashlib.sha256(data).hexdigest()
+        try:
+            for rel in order:
+                data = files[rel]
+                write_atomic(targets[rel], data)
+                written[prefix + rel] = hashlib.sha256(data).hexdigest()
+        except BaseException:
+            # all or nothing: none of this stimulus's files may stay looking finished
+            for rel in order:
+                if prefix + rel in written:
+                    targets[rel].unlink(missing_ok=True)
+            raise
         if old and isinstance(old.get("files"), dict):
             for rel in old["files"]:
                 if rel not in written:

@@ -141,3 +141,31 @@ def test_clean_removes_only_what_a_killed_run_leaves(tmp_path):
     assert all(p.exists() for p in keep)
     assert not any(p.exists() for p in junk)
     assert len(removed) == 4 and not (tmp_path / ".lipstim-batch" / "staging").exists()
+
+
+def test_a_stimulus_s_files_appear_together_or_not_at_all(tmp_path, monkeypatch):
+    """A sidecar path blocked by a folder is refused before any file is written; a write
+    that fails part way (a full disk) removes the files already written, so no video is left
+    looking finished without its sidecar."""
+    folder = BatchFolder(tmp_path)
+    files = {"aba.mp4": b"video", "aba.tracks.csv": b"t", "aba.json": b"{}"}
+    (tmp_path / "aba.json").mkdir()
+    with pytest.raises(LipstimError, match="aba.json: a folder is in the way"):
+        folder.write_stimulus("aba", "aba", "h", files, {})
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == ["aba.json"]
+    (tmp_path / "aba.json").rmdir()
+
+    import stimuli.batch.folder as module
+
+    real = module.write_atomic
+
+    def full_disk(path, data):
+        if path.name == "aba.json":
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, data)
+
+    monkeypatch.setattr(module, "write_atomic", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        folder.write_stimulus("aba", "aba", "h", files, {})
+    assert [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == []
+    assert not folder.finished("aba", "h")
