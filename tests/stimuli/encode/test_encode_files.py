@@ -1,4 +1,5 @@
-"""WAV writing on a full disk: one OSError naming the file, and no partial file left."""
+"""Writing files on a full disk: one OSError naming the file, and no partial file left (WAV and
+the atomic writer); a WAV round-trips."""
 
 from __future__ import annotations
 
@@ -39,3 +40,13 @@ def test_a_full_disk_names_the_file_and_leaves_nothing(tiny_disk):
         write_wav(path, np.zeros(100_000, np.int16), 22050)
     assert err.value.filename == str(path) and "No space left" in err.value.strerror
     assert not path.exists()
+
+
+def test_write_atomic_on_a_full_disk_names_the_file_and_leaves_nothing(tiny_disk):
+    from stimuli.encode.files import write_atomic
+
+    path = tiny_disk / "x.mp4"
+    with pytest.raises(OSError) as err:
+        write_atomic(path, b"\0" * 100_000)
+    assert err.value.filename == str(path) and "No space left" in err.value.strerror
+    assert list(tiny_disk.iterdir()) == []
