@@ -395,24 +395,30 @@ def _tracks(args) -> int:
     for path in (args.output, args.measures, args.plot, args.textgrid):
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-    written = [args.output]
-    write_atomic(args.output, tracks.to_csv() if suffix == ".csv" else tracks.to_json() + "\n")
-    if args.measures is not None:
-        from stimuli.face.loader import load_face
-        from stimuli.face.measures import measure_tracks, measures_csv
+    written: list = []
+    try:  # all of them or none: a failed plot or TextGrid takes the tracks file away too
+        write_atomic(args.output, tracks.to_csv() if suffix == ".csv" else tracks.to_json() + "\n")
+        written.append(args.output)
+        if args.measures is not None:
+            from stimuli.face.loader import load_face
+            from stimuli.face.measures import measure_tracks, measures_csv
 
-        write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face(args.face))))
-        written.append(args.measures)
-    if args.plot is not None:
-        from coarticulation.plot import plot_tracks
+            write_atomic(args.measures, measures_csv(measure_tracks(tracks, load_face(args.face))))
+            written.append(args.measures)
+        if args.plot is not None:
+            from coarticulation.plot import plot_tracks
 
-        plot_tracks(tracks, args.plot)
-        written.append(args.plot)
-    if args.textgrid is not None:
-        from coarticulation.events import write_textgrid
+            plot_tracks(tracks, args.plot)
+            written.append(args.plot)
+        if args.textgrid is not None:
+            from coarticulation.events import write_textgrid
 
-        write_textgrid(args.textgrid, tracks)
-        written.append(args.textgrid)
+            write_textgrid(args.textgrid, tracks)
+            written.append(args.textgrid)
+    except BaseException:
+        for path in written:
+            path.unlink(missing_ok=True)
+        raise
     if not args.quiet:
         print(
             f"wrote {', '.join(map(str, written))} ({tracks.n_frames} frames, "

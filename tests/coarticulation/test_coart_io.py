@@ -214,3 +214,15 @@ def test_importing_the_modules_loads_no_matplotlib_or_praatio():
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_tracks_writes_all_its_files_or_none(tmp_path, capsys):
+    """A plot that cannot be written (its path is a folder) takes the tracks CSV away too: no
+    file is left looking like the command's output."""
+    from stimuli.cli.main import main
+
+    (tmp_path / "x.png").mkdir()
+    assert main(["tracks", "a/b/a", "-o", str(tmp_path / "x.csv"), "--plot",
+                 str(tmp_path / "x.png")]) == 1  # fmt: skip
+    assert "error:" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.png"]
