@@ -52,7 +52,9 @@ def add_parsers(sub, common) -> dict:
     p.add_argument(
         "--dry-run",
         action="store_true",
-        help="list the expanded stimuli with their ids (and, with -o, which are finished)",
+        help="check the design as a run would (every file it names opened, every stimulus "
+        "planned), then list the expanded stimuli with their ids (and, with -o, which are "
+        "finished); renders nothing",
     )
     where = p.add_mutually_exclusive_group()
     where.add_argument(
@@ -89,7 +91,9 @@ def _batch(args) -> int:
     design = load_design(args.design)
     if args.dry_run:
         from stimuli.batch.run import finished_flags, plan_lines
+        from stimuli.batch.runner import check_specs
 
+        check_specs(design.stimuli)  # the files it names are opened as the real run opens them
         flags = finished_flags(design, args.output) if args.output else None
         print("\n".join(plan_lines(design, flags)))
         return 0

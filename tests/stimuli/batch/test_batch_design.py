@@ -502,3 +502,14 @@ def test_batch_help_teaches_by_example():
     assert proc.returncode == 0
     for text in ("lipstim batch --example", "--dry-run", "--dask local:4", "--workers", "example"):
         assert text in proc.stdout, text
+
+
+def test_dry_run_opens_the_files_the_design_names(tmp_path):
+    """--dry-run checks what the run would: a face file that is not valid TOML is refused
+    (it used to pass the dry run and fail the real one)."""
+    (tmp_path / "bad_face.toml").write_text("not = [toml")
+    design = tmp_path / "d.toml"
+    design.write_text('[factors]\nconsonant = ["b"]\n[settings]\nface = "bad_face.toml"\n')
+    proc = lipstim("batch", design, "--dry-run")
+    assert proc.returncode == 1
+    assert "bad_face.toml: invalid TOML" in proc.stderr and "aba" not in proc.stdout
