@@ -85,6 +85,17 @@ def lipstim(*args, env=None) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(["lipstim", *argv], code, out.getvalue(), err.getvalue())
 
 
+def assert_one_line_error(proc, *needles) -> None:
+    """``proc`` (a :func:`lipstim` or :func:`run_lipstim` result) failed with exit status 1
+    and one ``lipstim: error:`` line holding every needle, and no traceback."""
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("lipstim: error: "), proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
 def run_python(code: str, env=None, timeout=300) -> subprocess.CompletedProcess:
     """Run a Python snippet in a fresh process."""
     full_env = {k: v for k, v in os.environ.items() if k not in ("PYOPENGL_PLATFORM", "LIPSTIM_GL")}

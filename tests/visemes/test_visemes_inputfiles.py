@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from conftest import run_lipstim
+from conftest import assert_one_line_error, run_lipstim
 from visemes.errors import LipstimError
 from visemes.inputfiles import LIMITS, MIB, parse_guard, read_input
 
@@ -49,15 +49,6 @@ def test_parse_guard_names_the_file():
             raise ValueError("other")
 
 
-def _one_line(proc, *needles):
-    assert proc.returncode == 1, proc.stdout + proc.stderr
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("lipstim: error: "), proc.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-
-
 def test_commands_refuse_fifos_devices_and_huge_or_deep_files(tmp_path):
     fifo = tmp_path / "pipe.TextGrid"
     os.mkfifo(fifo)
@@ -86,5 +77,5 @@ def test_commands_refuse_fifos_devices_and_huge_or_deep_files(tmp_path):
             assert proc.returncode == 1 and "/dev/zero" in proc.stdout + proc.stderr, proc
             assert "Traceback" not in proc.stderr
             continue
-        _one_line(proc, *needles)
+        assert_one_line_error(proc, *needles)
     assert not out.exists() or not any(out.rglob("*.mp4"))

@@ -5,29 +5,21 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import lipstim
+from conftest import assert_one_line_error, lipstim
 from visemes.limits import MAX_LISTS, MAX_STEPS, MAX_STEPS_PER_AXIS, MAX_STIMULI
-
-
-def _refused(proc, *needles):
-    assert proc.returncode == 1, proc.stdout + proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("lipstim: error: "), proc.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def test_steps_lists_utterance_and_design_size_are_bounded(tmp_path):
     out = tmp_path / "out"
-    _refused(lipstim("continuum", "b", "d", "--steps", "100000", "-o", out / "c"),
+    assert_one_line_error(lipstim("continuum", "b", "d", "--steps", "100000", "-o", out / "c"),
              f"--steps on one axis is 100000, more than the {MAX_STEPS_PER_AXIS}")  # fmt: skip
-    _refused(lipstim("continuum", "b", "d", "--sweep", "lip_rounding=0:1", "--steps", "40x40",
+    assert_one_line_error(lipstim("continuum", "b", "d", "--sweep", "lip_rounding=0:1", "--steps", "40x40",
                      "-o", out / "g"), f"--steps 40x40 in all is 1600, more than the {MAX_STEPS}")  # fmt: skip
-    _refused(lipstim("vcv", "--consonants", "b", "--vowels", "a", "--lists", "1000000000",
+    assert_one_line_error(lipstim("vcv", "--consonants", "b", "--vowels", "a", "--lists", "1000000000",
                      "-o", out / "v"), f"--lists is 1000000000, more than the {MAX_LISTS}")  # fmt: skip
     segments = tmp_path / "long.csv"
     segments.write_text("symbol,start,end\nAA,0,1e12\n")
-    _refused(lipstim("say", "--segments", segments, "-o", out / "s.mp4"),
+    assert_one_line_error(lipstim("say", "--segments", segments, "-o", out / "s.mp4"),
              "the utterance ends at 1e+12 s, later than the 3600 s")  # fmt: skip
     factors = {"consonant": 10, "vowel": 3, "view": 4, "rate": 10, "crf": 15, "blink_seed": 11}
     levels = {
@@ -44,11 +36,11 @@ def test_steps_lists_utterance_and_design_size_are_bounded(tmp_path):
     for n in factors.values():
         size *= n
     assert size > MAX_STIMULI
-    _refused(lipstim("batch", design, "--dry-run", "-o", out / "b"),
+    assert_one_line_error(lipstim("batch", design, "--dry-run", "-o", out / "b"),
              f"the factors make {size} stimuli, more than the {MAX_STIMULI}")  # fmt: skip
     lists = tmp_path / "lists.toml"
     lists.write_text('[factors]\nconsonant = ["b"]\n[outputs]\ntrial_lists = { lists = 5000 }\n')
-    _refused(lipstim("batch", lists, "--dry-run", "-o", out / "l"),
+    assert_one_line_error(lipstim("batch", lists, "--dry-run", "-o", out / "l"),
              "key 'outputs.trial_lists.lists': 5000 lists is more than the 1000")  # fmt: skip
     assert not out.exists() or not any(p.is_file() for p in out.rglob("*"))
 
