@@ -174,12 +174,10 @@ def _uncross_lips(cut_head, moved: np.ndarray, max_rings: int) -> np.ndarray:
     near = np.linalg.norm(op @ moved - mouth, axis=1) < 40.0
     tris = tris[near[tris].all(axis=1)]
 
-    def crossing(v: np.ndarray) -> np.ndarray:
-        smooth = op @ v
-        return smooth[np.unique(tris[intersecting_pairs(smooth, tris).ravel()])]
+    def crosses(v: np.ndarray) -> bool:
+        return intersecting_pairs(op @ v, tris).size > 0
 
-    bad = crossing(moved)
-    if not bad.size:
+    if not crosses(moved):
         return moved
     ring = ring_distance(q, len(moved), cut_head.mouth_loop, max_rings)
     offsets = moved - cut_head.vertices
@@ -190,7 +188,7 @@ def _uncross_lips(cut_head, moved: np.ndarray, max_rings: int) -> np.ndarray:
         for k in range(1, max_rings + 1):
             free = (ring >= first) & (ring <= k)
             out = cut_head.vertices + harmonic_fill(offsets, q, free)
-            if not crossing(out).size:
+            if not crosses(out):
                 return out
     return out
 
